@@ -1,0 +1,1 @@
+"""Command laws as pure-JAX ``init``/``update`` pairs (no torch here)."""

@@ -1,0 +1,77 @@
+"""The cycle-tracking operator: position feedback from reference strokes to spool commands.
+
+Seed 004 drove its machine with "a simple position feedback controller". This one is a PI law on
+the stroke error with velocity feed-forward and spool-overlap compensation, a pure ``init`` /
+``update`` pair in the style of optax:
+
+``u = K_ff v_ref + K_p e + K_i int(e) dt``, then ``spool = u + deadband * tanh(u / width)``.
+
+The feed-forward gain is the orifice law inverted at the PAV margin: the opening that passes
+``A v_ref`` at a drop of ``margin``; it differs for extension (cap side fed) and retraction.
+"""
+
+from typing import NamedTuple
+
+import equinox as eqx
+from jax import Array
+from jax import numpy as jnp
+
+from excavator_env.params.types import MachineParams
+
+
+class OperatorParams(eqx.Module):
+    """Gains of the operator, per actuator, shape (3,)."""
+
+    gain: Array  # [1/m] spool command per metre of stroke error
+    integral_gain: Array  # [1/(m s)]
+    feedforward_extend: Array  # [s/m] spool command per m/s of extension
+    feedforward_retract: Array  # [s/m] spool command per m/s of retraction
+    deadband: Array  # [-] spool overlap to jump across
+    deadband_width: float  # [-] smoothing of the overlap compensation
+    integral_limit: float  # [m s] anti-windup bound of the integrated error
+
+
+class OperatorState(NamedTuple):
+    integral: Array  # [m s] integrated stroke error, shape (3,)
+
+
+def default_params(machine: MachineParams) -> OperatorParams:
+    """Operator gains for a machine: feed-forward from its valve and cylinder data."""
+    sp, cyl = machine.spools, machine.cylinders
+    open_range = 1.0 - sp.deadband
+    flow_per_opening = sp.kv_pa * jnp.sqrt(machine.pav.margin)  # [m^3/s] at full opening
+    return OperatorParams(
+        gain=jnp.full(3, 40.0),  # [1/m] full spool at 25 mm error: tuned on tracking, not energy
+        integral_gain=jnp.full(3, 40.0),  # [1/(m s)]
+        feedforward_extend=open_range * cyl.area_a / flow_per_opening,
+        feedforward_retract=open_range * cyl.area_b / flow_per_opening,
+        deadband=sp.deadband,
+        deadband_width=0.02,
+        integral_limit=0.01,
+    )
+
+
+def init(params: OperatorParams) -> OperatorState:
+    """Zero integrated error."""
+    return OperatorState(integral=jnp.zeros_like(params.gain))
+
+
+def update(
+    params: OperatorParams,
+    state: OperatorState,
+    stroke: Array,
+    stroke_ref: Array,
+    velocity_ref: Array,
+    dt: float,
+) -> tuple[Array, OperatorState]:
+    """Spool commands in [-1, 1], shape (3,), from strokes and references [m], [m/s]."""
+    error = stroke_ref - stroke
+    integral = jnp.clip(state.integral + error * dt, -params.integral_limit, params.integral_limit)
+    feedforward = jnp.where(
+        velocity_ref >= 0.0,
+        params.feedforward_extend * velocity_ref,
+        params.feedforward_retract * velocity_ref,
+    )
+    u = feedforward + params.gain * error + params.integral_gain * integral
+    spool = u + params.deadband * jnp.tanh(u / params.deadband_width)
+    return jnp.clip(spool, -1.0, 1.0), OperatorState(integral=integral)

@@ -1,0 +1,209 @@
+"""JCB micro excavator of the EL-Zon project, electric drive, fixed pumps, PVG 32 open centre.
+
+Reference:
+    "Efficiency Study of an Electro-Hydraulic Excavator" (seed 004, ``../shared/seeds/004_*``):
+    pumps, valve data (Table 2), LuGre friction (Table 3), masses (Table 4), PRV settings.
+    Geometry: the eXact electric arm (github xuexianlim/eXactMPC, ``excavatorConstants.m``),
+    the public template of this machine class (physics.md section 3.1).
+
+Tags in the comments: ``[S:004 T2]`` seed and table; ``[V]`` public source; ``[estimate]`` with
+the reason for the value; ``[calibrated]`` fitted by ``experiments/calibrate_jcb_micro.py`` to
+seed 004 Table 5 on ``jcmas_digging`` (never on ``jcmas_levelling``).
+"""
+
+import numpy as np
+from jax import numpy as jnp
+
+from excavator_env.params.types import (
+    CylinderParams,
+    DriveParams,
+    FluidParams,
+    GearPumpParams,
+    HoseParams,
+    LineParams,
+    LinkageParams,
+    LuGreParams,
+    MachineParams,
+    MakeupParams,
+    OrificeParams,
+    PavParams,
+    ReliefParams,
+    SpoolValveParams,
+)
+from excavator_env.plant.orifice import kv_from_nominal
+
+LPM = 1.0 / 60000.0  # [m^3/s] per l/min, used only to state catalogue values
+MPA = 1.0e6  # [Pa]
+RPM = 2.0 * np.pi / 60.0  # [rad/s] per r/min
+P_ATM = 1.013e5  # [Pa] absolute tank pressure
+
+# Calibrated vector (experiments/calibrate_jcb_micro.py, target seed 004 Table 5, digging cycle)
+CALIBRATED = {  # best fit found; it misses Table 5 (docs/calibration.md gives the residuals)
+    "drive.speed_nominal": 113.101,  # [rad/s] (1080 r/min, the lower bound set by the cycles)
+    "pav.margin": 1.39729e6,  # [Pa]
+    "pump.viscous_coefficient": 7.83637e5,  # [-]
+    "lines.zeta_scale": 10.0,  # [-] (upper bound)
+}
+
+
+def _hoses(
+    diameter: list[float], length: list[float], zeta: list[float], scale: float
+) -> HoseParams:
+    return HoseParams(
+        diameter=jnp.array(diameter),
+        length=jnp.array(length),
+        roughness=jnp.full(len(diameter), 1.0e-4),  # [-] smooth rubber bore [estimate: ISO hose]
+        zeta=scale * jnp.array(zeta),
+    )
+
+
+def parameters(calibrated: dict[str, float] | None = None) -> MachineParams:
+    """Parameter set of the JCB micro excavator; ``calibrated`` overrides the fitted vector."""
+    cal = {**CALIBRATED, **(calibrated or {})}
+    zeta_scale = cal["lines.zeta_scale"]
+
+    fluid = FluidParams(
+        density=870.0,  # [kg/m^3] VG 46 mineral oil [V: Hopsan hose default; physics.md 3.3]
+        viscosity=0.026,  # [Pa s] VG 46 at 50 C [D: physics.md 3.3]
+        # [estimate] rubber hoses on the front: physics.md 3.3 gives 0.5-1.0 GPa for such lines
+        bulk_modulus=0.8e9,  # [Pa]
+        p_tank=P_ATM,  # [Pa]
+        p_vapour=1.0e3,  # [Pa] [estimate] mineral oil at 50 C is far below 1 kPa
+    )
+
+    # Work-line hoses [estimate]: 8 mm bore (1/4-5/16 in hoses of a micro excavator, total hose
+    # mass 1.7 kg in seed 004 Table 4), lengths from the valve on the upper frame along the front.
+    work_d = [8.0e-3, 8.0e-3, 8.0e-3]  # [m]
+    work_len = [1.5, 2.5, 3.2]  # [m] boom, arm, bucket
+    work_zeta = [2.0, 2.5, 3.0]  # [-] fittings and bends [K: 0.2-1.5 each, physics.md 6.1]
+    lines = LineParams(
+        pump_line=_hoses([9.5e-3], [1.0], [2.0], zeta_scale),  # [estimate] 3/8 in pump hose
+        work_lines_a=_hoses(work_d, work_len, work_zeta, zeta_scale),
+        work_lines_b=_hoses(work_d, work_len, work_zeta, zeta_scale),
+        return_line=_hoses([12.7e-3], [1.5], [2.0], zeta_scale),  # [estimate] 1/2 in return
+        # [estimate] return filter: 0.3 bar at 24 l/min, a clean 10 um return filter element
+        filter_resistance=0.3e5 / (24.0 * LPM),  # [Pa s/m^3]
+        # [estimate] pump outlet, junction block and PVP gallery: pump hose volume + 0.05 l
+        pump_gallery_volume=float(np.pi / 4 * 9.5e-3**2 * 1.0 + 0.05e-3),  # [m^3]
+    )
+
+    bore = np.array([0.050, 0.045, 0.040])  # [m] [estimate: <1 t micro class, below 1-2 t 50-70 mm]
+    rod = np.array([0.030, 0.025, 0.025])  # [m] [estimate: same]
+    end_clearance = 0.015  # [m] [estimate] dead length at each end (cushion, ports)
+    hose_volume = np.pi / 4 * np.array(work_d) ** 2 * np.array(work_len)
+    area_a = np.pi / 4 * bore**2
+    area_b = np.pi / 4 * (bore**2 - rod**2)
+    cylinders = CylinderParams(
+        bore=jnp.array(bore),
+        rod=jnp.array(rod),
+        dead_volume_a=jnp.array(area_a * end_clearance + hose_volume),  # [m^3] hose lumped in
+        dead_volume_b=jnp.array(area_b * end_clearance + hose_volume),  # [m^3]
+        # [estimate] piston seal ~0.1 cm^3/min at 10 MPa (elastomer seals, near leak-free)
+        leak_internal=jnp.full(3, 0.1e-6 / 60.0 / 10.0e6),  # [m^3/(s Pa)]
+        # [estimate] rod seal weeps ~0.01 cm^3/min at 10 MPa
+        leak_external=jnp.full(3, 0.01e-6 / 60.0 / 10.0e6),  # [m^3/(s Pa)]
+        # [estimate] end stops: steel contact through a cushion, stiff yet stable at 2 ms steps
+        end_stiffness=jnp.full(3, 2.0e7),  # [N/m]
+        end_damping=jnp.full(3, 2.0e5),  # [N s/m]
+        friction=LuGreParams(  # [S:004 T3]
+            v_stribeck=jnp.array([0.001, 0.001, 0.001]),  # [m/s]
+            f_coulomb=jnp.array([200.0, 200.0, 200.0]),  # [N]
+            f_static=jnp.array([800.0, 400.0, 400.0]),  # [N]
+            sigma0=jnp.array([1.6e6, 1.6e6, 1.6e6]),  # [N/m]
+            sigma1=jnp.array([5.0e3, 5.0e3, 5.0e3]),  # [N s/m]
+            sigma2=jnp.array([5.0e3, 5.0e3, 2.0e3]),  # [N s/m]
+        ),
+    )
+
+    # Masses [S:004 T4] lumped per body [estimate of the split]: boom with both cylinders mounted
+    # on it, hoses and pins 1-4, 6; arm with the bucket cylinder, linkages and pins 5, 7-11.
+    pins_boom = 4 * 1.08 + 0.63  # [kg]
+    pins_arm = 2 * 0.66 + 2 * 0.83 + 2 * 0.74  # [kg]
+    mass = np.array(
+        [59.50 + 16.67 + 11.57 + 1.70 + pins_boom, 28.00 + 9.41 + 10.00 + pins_arm, 30.00]
+    )
+    # [estimate] inertias about the centres of mass: eXact values scaled by the mass ratio
+    inertia = np.array([67.77, 30.26, 3.02]) * mass / np.array([227.3, 130.1, 53.0])
+    linkage = LinkageParams(  # pins [V: eXactMPC excavatorConstants.m, physics.md 3.1]
+        boom_cyl_base=jnp.array([0.135, -0.264]),
+        boom_cyl_rod=jnp.array([1.025, 0.278]),
+        arm_cyl_base=jnp.array([0.977, 0.737]),
+        boom_length=jnp.array(2.050),
+        arm_cyl_rod=jnp.array([-0.251, 0.158]),
+        bucket_cyl_base=jnp.array([-0.134, 0.320]),
+        link_pivot=jnp.array([0.880, 0.0]),
+        arm_length=jnp.array(1.050),
+        bucket_link_pin=jnp.array([-0.014, 0.164]),
+        bucket_tip=jnp.array([0.567, 0.0]),
+        link_arm_length=jnp.array(0.240),
+        link_bucket_length=jnp.array(0.240),
+        cylinder_min_length=jnp.array([0.905, 1.046, 0.840]),  # [V: eXactMPC simulation.m]
+        cylinder_stroke=jnp.array([0.400, 0.510, 0.420]),  # [V: same]
+        mass=jnp.array(mass),
+        com=jnp.array([[1.025, 0.384], [0.225, 0.227], [0.289, 0.166]]),  # [V: eXactMPC]
+        inertia=jnp.array(inertia),
+        ground_y=-0.957,  # [m] [V: eXactMPC]
+        gravity=9.81,  # [m/s^2]
+        payload_mass=0.0,  # [kg] free-space cycles of seed 004
+        tip_force=jnp.zeros(2),  # [N] no soil contact in seed 004
+    )
+
+    spools = SpoolValveParams(  # PVB 157B6100, spool 7005
+        kv_pa=kv_from_nominal(jnp.array([5.6, 5.3, 5.4]) * LPM, 1.0 * MPA),  # [S:004 T2]
+        kv_at=kv_from_nominal(jnp.array([6.1, 6.2, 6.1]) * LPM, 1.0 * MPA),  # [S:004 T2]
+        deadband=jnp.full(3, 0.12),  # [-] [estimate] PVG 32 spool overlap ~0.8 of 7 mm travel
+        # [estimate] neutral leakage A/B->T ~20 cm^3/min at 10 MPa (PVG 32 class catalogue figure)
+        leak_conductance=jnp.full(3, 20.0e-6 / 60.0 / 10.0e6),  # [m^3/(s Pa)]
+        # [estimate] PVED-CC: ~0.1-0.15 s neutral-to-full; Bak & Hansen's lag is only indicative
+        time_constant=jnp.full(3, 0.03),  # [s]
+        rate=jnp.full(3, 8.0),  # [1/s]
+        ls_smoothing=0.05,  # [-] [estimate] LS port opens just after the metering overlap
+    )
+
+    pav = PavParams(
+        margin=cal["pav.margin"],  # [Pa] [calibrated]
+        gradient=0.5 * MPA,  # [Pa] [estimate] spring gradient: +0.5 MPa from crack to full open
+        # [estimate] full opening passes the seed's 140 l/min saturation at 1 MPa
+        flow_coefficient=float(kv_from_nominal(140.0 * LPM, 1.0 * MPA)),
+        flow_max=140.0 * LPM,  # [m^3/s] [S:004 2.3]
+        time_constant=0.005,  # [s] [estimate] small spool, pilot-free
+        rate=20.0,  # [1/s] [estimate] full stroke in 50 ms; seed 004 adds a rate limiter
+    )
+    relief = ReliefParams(
+        # [S:004 2.3] junction-block PRV (measured limit 12-13 MPa) and valve-block PRV 18 MPa
+        p_crack=jnp.array([12.0 * MPA + P_ATM, 18.0 * MPA + P_ATM]),  # [Pa] absolute
+        conductance=jnp.full(2, 24.0 * LPM / (1.0 * MPA)),  # [estimate] full pump flow at +1 MPa
+        smoothing=0.1 * MPA,  # [Pa] [estimate] cracking corner of a direct-acting PRV
+    )
+    makeup = MakeupParams(
+        p_crack=0.02 * MPA,  # [Pa] [estimate] soft check-valve spring
+        conductance=10.0 * LPM / (0.1 * MPA),  # [m^3/(s Pa)] [estimate] 10 l/min at 0.1 MPa
+        smoothing=5.0e3,  # [Pa] [estimate]
+    )
+    pump = GearPumpParams(
+        displacement=12.0e-6,  # [m^3/rev] 2 x 6 cm^3/rev Parker PGP511 [S:004 T1]
+        # [estimate] eta_v ~ 0.93 at 20 MPa, 2000 r/min, typical of gear pumps (physics.md 6.2)
+        slip_coefficient=2.0e-8,
+        friction_coefficient=0.03,  # [-] [estimate] Coulomb-like torque loss, 3 % of ideal torque
+        viscous_coefficient=cal["pump.viscous_coefficient"],  # [-] [calibrated]
+    )
+    drive = DriveParams(
+        speed_nominal=cal["drive.speed_nominal"],  # [rad/s] [calibrated] seed gives no speed
+        speed_min=1000.0 * RPM,  # [rad/s] [estimate] lower end for a commanded speed
+        speed_max=3000.0 * RPM,  # [rad/s] [estimate] 10 kW motor; PGP511 allows more
+        speed_rate=2000.0 * RPM,  # [rad/s^2] [estimate] ramp of a PMSM drive on a battery
+        speed_time_constant=0.05,  # [s] [estimate] closed speed loop of a 10 kW drive
+    )
+    return MachineParams(
+        fluid=fluid,
+        orifice=OrificeParams(p_transition=0.05 * MPA),  # [Pa] [estimate] seed gives none
+        linkage=linkage,
+        cylinders=cylinders,
+        pump=pump,
+        drive=drive,
+        pav=pav,
+        relief=relief,
+        spools=spools,
+        makeup=makeup,
+        lines=lines,
+    )

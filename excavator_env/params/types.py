@@ -1,0 +1,212 @@
+"""Typed, frozen parameter pytrees of every plant component.
+
+Every field is SI and carries its unit in a comment; the values (and their sources) live in the
+named parameter sets under :mod:`excavator_env.params.sets`. Per-actuator fields are arrays of
+shape ``(3,)`` ordered ``(boom, arm, bucket)``. All leaves are data, so ``jax.vmap`` over a batch
+of parameter sets is domain randomisation or a sweep.
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax.numpy as jnp
+from jax import Array
+
+ACTUATORS = ("boom", "arm", "bucket")
+
+
+class FluidParams(eqx.Module):
+    """Hydraulic oil at a constant temperature."""
+
+    density: float  # [kg/m^3]
+    viscosity: float  # [Pa s] dynamic viscosity at the operating temperature
+    bulk_modulus: float  # [Pa] effective bulk modulus incl. hose and container compliance
+    p_tank: float  # [Pa] absolute tank (atmospheric) pressure; gauge pressures are relative to it
+    p_vapour: float  # [Pa] absolute vapour pressure, the floor no chamber may go below
+
+
+class OrificeParams(eqx.Module):
+    """Shared constants of the two-regime orifice law (seed 004 eq. 1)."""
+
+    p_transition: float  # [Pa] laminar/turbulent transition pressure drop
+
+
+class HoseParams(eqx.Module):
+    """A hose as resistive friction plus local losses; its volume is lumped into its chamber.
+
+    Fields of shape ``(n,)`` describe ``n`` hoses at once.
+    """
+
+    diameter: Array  # [m] inner diameter
+    length: Array  # [m]
+    roughness: Array  # [-] relative roughness eps/d
+    zeta: Array  # [-] sum of local loss coefficients (bends, fittings)
+
+    @property
+    def volume(self) -> Array:
+        """[m^3] line volume."""
+        return jnp.pi / 4.0 * self.diameter**2 * self.length
+
+
+class LuGreParams(eqx.Module):
+    """LuGre seal friction per cylinder (seed 004 eqs. 3-5, Table 3), shape (3,)."""
+
+    v_stribeck: Array  # [m/s]
+    f_coulomb: Array  # [N]
+    f_static: Array  # [N]
+    sigma0: Array  # [N/m] bristle stiffness
+    sigma1: Array  # [N s/m] bristle damping
+    sigma2: Array  # [N s/m] viscous coefficient
+
+
+class CylinderParams(eqx.Module):
+    """Double-acting cylinders, shape (3,). Chamber A is the cap side; extension is positive."""
+
+    bore: Array  # [m] piston diameter
+    rod: Array  # [m] rod diameter
+    dead_volume_a: Array  # [m^3] cap-side dead volume incl. the lumped work-line hose volume
+    dead_volume_b: Array  # [m^3] rod-side dead volume incl. the lumped work-line hose volume
+    leak_internal: Array  # [m^3/(s Pa)] laminar piston-seal conductance A <-> B
+    leak_external: Array  # [m^3/(s Pa)] laminar rod-seal conductance B -> ambient
+    end_stiffness: Array  # [N/m] end-stop contact stiffness
+    end_damping: Array  # [N s/m] end-stop contact damping
+    friction: LuGreParams
+
+    @property
+    def area_a(self) -> Array:
+        """[m^2] cap-side piston area."""
+        return jnp.pi / 4.0 * self.bore**2
+
+    @property
+    def area_b(self) -> Array:
+        """[m^2] rod-side annulus area."""
+        return jnp.pi / 4.0 * (self.bore**2 - self.rod**2)
+
+
+class LinkageParams(eqx.Module):
+    """Planar boom-arm-bucket front on a fixed kingpost.
+
+    Frames: base frame at the boom foot pin B, x forward, y up. The boom frame has x along B->A
+    (arm pin), the arm frame x along A->L (bucket pin), the bucket frame x along L->M (tip).
+    Joint angles are relative: ``theta = (boom vs base, arm vs boom, bucket vs arm)``.
+    Points are 2-vectors in their body's frame.
+    """
+
+    boom_cyl_base: Array  # [m] C in base frame
+    boom_cyl_rod: Array  # [m] D in boom frame
+    arm_cyl_base: Array  # [m] E in boom frame
+    boom_length: Array  # [m] |BA|
+    arm_cyl_rod: Array  # [m] F in arm frame
+    bucket_cyl_base: Array  # [m] G in arm frame
+    link_pivot: Array  # [m] J in arm frame (arm-side link)
+    arm_length: Array  # [m] |AL|
+    bucket_link_pin: Array  # [m] K in bucket frame
+    bucket_tip: Array  # [m] M in bucket frame
+    link_arm_length: Array  # [m] |HJ|
+    link_bucket_length: Array  # [m] |HK|
+    cylinder_min_length: Array  # [m] pin-to-pin length fully retracted, shape (3,)
+    cylinder_stroke: Array  # [m] stroke, shape (3,)
+    mass: Array  # [kg] lumped body masses (boom, arm, bucket), shape (3,)
+    com: Array  # [m] centres of mass in body frames, shape (3, 2)
+    inertia: Array  # [kg m^2] moments of inertia about the centres of mass, shape (3,)
+    ground_y: float  # [m] ground level in the base frame
+    gravity: float  # [m/s^2]
+    payload_mass: float  # [kg] optional payload at the bucket's centre of mass
+    tip_force: Array  # [N] optional external force on the bucket tip (base frame), shape (2,)
+
+
+class GearPumpParams(eqx.Module):
+    """Fixed-displacement gear pump(s) on one shaft, McCandlish-Dorey loss model.
+
+    Leakage ``q_L = C_s dp D / (2 pi mu)``, friction torque
+    ``T_f = C_f dp D / (2 pi) + C_v mu omega D / (2 pi)`` (physics.md section 6.2).
+    """
+
+    displacement: float  # [m^3/rev] total displacement of all units on the shaft
+    slip_coefficient: float  # [-] C_s
+    friction_coefficient: float  # [-] C_f
+    viscous_coefficient: float  # [-] C_v
+
+
+class DriveParams(eqx.Module):
+    """Electric drive, ideal (seed 004), with a commanded speed behind a rate limit."""
+
+    speed_nominal: float  # [rad/s] constant speed of the baseline
+    speed_min: float  # [rad/s] lower end of the commanded range
+    speed_max: float  # [rad/s] upper end of the commanded range
+    speed_rate: float  # [rad/s^2] ramp limit of the speed command
+    speed_time_constant: float  # [s] lag of the speed loop below the ramp limit
+
+
+class PavParams(eqx.Module):
+    """Pressure adjustment spool of the open-centre PVP (the PAV).
+
+    Target opening ``y* = clip((p_sys - p_LS - margin) / gradient, 0, 1)``; the spool follows with a
+    first-order lag and a rate limit; flow is an orifice to the tank gallery, saturated.
+    """
+
+    margin: float  # [Pa] spring margin above the highest LS pressure
+    gradient: float  # [Pa] pressure rise from cracking to full opening (spring gradient)
+    flow_coefficient: float  # [m^3/(s sqrt(Pa))] K_v at full opening
+    flow_max: float  # [m^3/s] saturation of the bypass flow
+    time_constant: float  # [s]
+    rate: float  # [1/s] rate limit on the normalised opening
+
+
+class ReliefParams(eqx.Module):
+    """Direct-acting relief valves from the pump gallery to tank, shape (n,)."""
+
+    p_crack: Array  # [Pa] absolute cracking pressure
+    conductance: Array  # [m^3/(s Pa)] flow gradient above cracking (override)
+    smoothing: float  # [Pa] width of the smooth cracking corner
+
+
+class SpoolValveParams(eqx.Module):
+    """Basic modules (PVB) with four metering edges each, shape (3,) or (3, 2).
+
+    Edge openings are linear in spool travel beyond the overlap (deadband); flow follows the
+    orifice law with ``K_v`` from Table 2 of seed 004 plus a laminar clearance leakage.
+    """
+
+    kv_pa: Array  # [m^3/(s sqrt(Pa))] P->A and P->B at full opening
+    kv_at: Array  # [m^3/(s sqrt(Pa))] A->T and B->T at full opening
+    deadband: Array  # [-] normalised overlap
+    leak_conductance: Array  # [m^3/(s Pa)] clearance leakage of a closed edge
+    time_constant: Array  # [s] spool lag
+    rate: Array  # [1/s] spool rate limit (normalised travel)
+    ls_smoothing: float  # [-] width over which a spool's LS signal fades in past the overlap
+
+
+class MakeupParams(eqx.Module):
+    """Anti-cavitation (make-up) check valves from the tank gallery to every chamber."""
+
+    p_crack: float  # [Pa] cracking pressure difference
+    conductance: float  # [m^3/(s Pa)] flow gradient once open
+    smoothing: float  # [Pa]
+
+
+class LineParams(eqx.Module):
+    """All hoses of the machine: pump line, six work lines, return line with filter."""
+
+    pump_line: HoseParams  # shape (1,)
+    work_lines_a: HoseParams  # shape (3,)
+    work_lines_b: HoseParams  # shape (3,)
+    return_line: HoseParams  # shape (1,)
+    filter_resistance: float  # [Pa s/m^3] return filter, laminar
+    pump_gallery_volume: float  # [m^3] pump outlet, junction block and valve inlet gallery
+
+
+class MachineParams(eqx.Module):
+    """Everything a circuit needs: a machine's hardware as one pytree."""
+
+    fluid: FluidParams
+    orifice: OrificeParams
+    linkage: LinkageParams
+    cylinders: CylinderParams
+    pump: GearPumpParams
+    drive: DriveParams
+    pav: PavParams
+    relief: ReliefParams
+    spools: SpoolValveParams
+    makeup: MakeupParams
+    lines: LineParams

@@ -1,0 +1,1 @@
+"""Physics components: pure functions over typed params, each returning its loss power."""

@@ -1,0 +1,1 @@
+"""Experiments: typed configs, the CLI, runners, calibration scripts and reports."""

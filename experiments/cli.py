@@ -1,0 +1,66 @@
+"""The ``excavator-gym`` command line."""
+
+import argparse
+import sys
+
+from pydantic import ValidationError
+
+from experiments.config import load_config
+
+DEFAULT_OUT = "runs/simulate"
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    overrides = list(args.set or [])
+    # convenience flags are shorthands for --set and win over it
+    for flag, key in (
+        ("machine", "machine.name"),
+        ("circuit", "circuit"),
+        ("strategy", "strategy"),
+        ("cycle", "cycle"),
+        ("sim_dt", "integrator.sim_dt"),
+        ("control_dt", "integrator.control_dt"),
+    ):
+        value = getattr(args, flag)
+        if value is not None:
+            overrides.append(f"{key}={value}")
+    config = load_config(args.config, overrides)
+    from experiments.simulate import format_table, run_simulation, write_run
+
+    record = write_run(run_simulation(config), args.out)
+    print(f"{config.machine.name} / {config.strategy} / {config.cycle}: "
+          f"{record['duration_s']:.1f} s, results in {args.out}")  # fmt: skip
+    print(format_table(record))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with its subcommands."""
+    parser = argparse.ArgumentParser(prog="excavator-gym", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    sim = sub.add_parser("simulate", help="simulate one cycle and write its loss breakdown")
+    sim.add_argument("--config", help="YAML run config")
+    sim.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a config key")
+    sim.add_argument("--out", default=DEFAULT_OUT, help="run directory")
+    sim.add_argument("--machine")
+    sim.add_argument("--circuit")
+    sim.add_argument("--strategy")
+    sim.add_argument("--cycle")
+    sim.add_argument("--sim-dt", dest="sim_dt", type=float)
+    sim.add_argument("--control-dt", dest="control_dt", type=float)
+    sim.set_defaults(func=_simulate)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point; configuration errors print one clear line and exit with status 2."""
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except (ValidationError, ValueError) as err:
+        print(f"excavator-gym: error: {err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,170 @@
+"""Typed, validated run configuration: one YAML file plus ``--set dotted.key=value`` overrides.
+
+Sections (all optional, defaults below): ``machine`` (name and parameter overrides by dotted path
+into the machine's parameter tree, SI units), ``circuit``, ``strategy``, ``cycle``,
+``integrator`` (``control_dt``, ``sim_dt``), ``operator`` (gains), ``seed``. Unknown keys,
+wrong types and impossible values are errors that name the key.
+"""
+
+import math
+from typing import Any
+
+import equinox as eqx
+import jax.numpy as jnp
+import numpy as np
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+from excavator_env.integrate import n_substeps
+from excavator_env.params.types import MachineParams
+
+STRICT = ConfigDict(extra="forbid", frozen=True)
+# dotted parameter paths that may be zero or negative (geometry in body frames, external loads)
+SIGNED_PREFIXES = ("linkage.",)
+NON_NEGATIVE = ("linkage.payload_mass", "pump.slip_coefficient", "cylinders.leak_")
+
+
+class MachineSection(BaseModel):
+    """Which machine, and overrides of its parameters by dotted path (SI units)."""
+
+    model_config = STRICT
+    name: str = "jcb_micro"
+    params: dict[str, float | list[float]] = Field(default_factory=dict)
+
+
+class IntegratorSection(BaseModel):
+    """Control interval and physics step [s]; ``control_dt / sim_dt`` must be an integer."""
+
+    model_config = STRICT
+    control_dt: float = Field(0.02, gt=0.0, le=1.0)
+    sim_dt: float = Field(0.002, gt=0.0, le=1.0)
+
+    @model_validator(mode="after")
+    def _integer_substeps(self) -> "IntegratorSection":
+        n_substeps(self.control_dt, self.sim_dt)
+        return self
+
+
+class OperatorSection(BaseModel):
+    """Operator gains; ``null`` keeps the machine's defaults."""
+
+    model_config = STRICT
+    gain: float | None = Field(None, gt=0.0)  # [1/m]
+    integral_gain: float | None = Field(None, ge=0.0)  # [1/(m s)]
+
+
+class RunConfig(BaseModel):
+    """Everything that defines a simulation run."""
+
+    model_config = STRICT
+    machine: MachineSection = MachineSection()
+    circuit: str = "open_centre"
+    strategy: str = "fixed_pump_open_centre"
+    cycle: str = "jcmas_digging"
+    integrator: IntegratorSection = IntegratorSection()
+    operator: OperatorSection = OperatorSection()
+    seed: int = 0
+
+    @field_validator("circuit", "strategy", "cycle")
+    @classmethod
+    def _known(cls, value: str, info: Any) -> str:
+        from baselines import STRATEGIES
+        from excavator_env.circuits import CIRCUITS
+        from excavator_env.cycles import CYCLES
+
+        known = {"circuit": CIRCUITS, "strategy": STRATEGIES, "cycle": CYCLES}[info.field_name]
+        if value not in known:
+            raise ValueError(f"unknown {info.field_name} {value!r}; known: {sorted(known)}")
+        return value
+
+    @model_validator(mode="after")
+    def _strategy_matches_circuit(self) -> "RunConfig":
+        from baselines import STRATEGIES
+
+        wanted = STRATEGIES[self.strategy].circuit
+        if wanted != self.circuit:
+            raise ValueError(
+                f"strategy {self.strategy!r} runs on circuit {wanted!r}, not {self.circuit!r}"
+            )
+        return self
+
+
+def set_dotted(tree: dict, dotted: str, value: Any) -> None:
+    """Set ``tree[a][b][c] = value`` for ``dotted = 'a.b.c'``; ``machine.params`` takes the rest."""
+    keys = dotted.split(".")
+    if len(keys) > 2 and keys[0] == "machine" and keys[1] == "params":
+        keys = [*keys[:2], ".".join(keys[2:])]
+    node = tree
+    for key in keys[:-1]:
+        node = node.setdefault(key, {})
+        if not isinstance(node, dict):
+            raise ValueError(f"--set {dotted}: {key!r} is not a section")
+    node[keys[-1]] = value
+
+
+def load_config(path: str | None, overrides: list[str]) -> RunConfig:
+    """Read ``path`` (YAML, optional), apply ``key=value`` overrides, validate."""
+    raw: dict = {}
+    if path:
+        with open(path) as fh:
+            raw = yaml.safe_load(fh) or {}
+        if not isinstance(raw, dict):
+            raise ValueError(f"config {path}: the top level must be a mapping")
+    for item in overrides:
+        if "=" not in item:
+            raise ValueError(f"--set {item!r}: expected dotted.key=value")
+        key, text = item.split("=", 1)
+        set_dotted(raw, key.strip(), yaml.safe_load(text))
+    return RunConfig.model_validate(raw)
+
+
+def _leaf(params: MachineParams, dotted: str) -> Any:
+    node: Any = params
+    for key in dotted.split("."):
+        if not isinstance(node, eqx.Module) or not hasattr(node, key):
+            raise ValueError(f"machine.params.{dotted}: no such parameter")
+        node = getattr(node, key)
+    if isinstance(node, eqx.Module):
+        raise ValueError(f"machine.params.{dotted}: is a group, name one of its fields")
+    return node
+
+
+def apply_overrides(params: MachineParams, overrides: dict[str, Any]) -> MachineParams:
+    """Replace parameters by dotted path, checking shape and physical range."""
+    for dotted, value in overrides.items():
+        old = _leaf(params, dotted)
+        new = np.asarray(value, dtype=float)
+        if new.shape != np.shape(old):
+            raise ValueError(
+                f"machine.params.{dotted}: shape {new.shape} given, {np.shape(old)} expected"
+            )
+        if not np.all(np.isfinite(new)):
+            raise ValueError(f"machine.params.{dotted}: must be finite")
+        if not dotted.startswith(SIGNED_PREFIXES) or dotted.startswith(NON_NEGATIVE):
+            allow_zero = dotted.startswith(NON_NEGATIVE)
+            if np.any(new < 0.0) or (not allow_zero and np.any(new == 0.0)):
+                bound = ">= 0" if allow_zero else "> 0"
+                raise ValueError(f"machine.params.{dotted}: must be {bound}, got {value}")
+        replacement = (
+            float(new) if np.ndim(old) == 0 and isinstance(old, float) else jnp.asarray(new)
+        )
+        params = eqx.tree_at(lambda p, d=dotted: _leaf(p, d), params, replacement)
+    check_machine(params)
+    return params
+
+
+def check_machine(params: MachineParams) -> None:
+    """Impossible combinations (a rod wider than its bore, a non-positive volume) as errors."""
+    cyl = params.cylinders
+    if np.any(np.asarray(cyl.rod) >= np.asarray(cyl.bore)):
+        raise ValueError("machine.params.cylinders.rod: must be smaller than cylinders.bore")
+    for name in ("dead_volume_a", "dead_volume_b"):
+        if np.any(np.asarray(getattr(cyl, name)) <= 0.0):
+            raise ValueError(f"machine.params.cylinders.{name}: volumes must be > 0")
+    if not math.isfinite(params.lines.pump_gallery_volume) or params.lines.pump_gallery_volume <= 0:
+        raise ValueError("machine.params.lines.pump_gallery_volume: must be > 0")
+
+
+def dump_config(config: RunConfig) -> str:
+    """The resolved config as YAML text (what ``config.resolved.yaml`` holds)."""
+    return yaml.safe_dump(config.model_dump(mode="json"), sort_keys=True)

@@ -1,0 +1,172 @@
+"""The ``simulate`` runner: one machine, circuit, strategy and cycle, written to a run directory."""
+
+import csv
+import hashlib
+import json
+import os
+import platform
+from dataclasses import dataclass
+
+import jax
+import numpy as np
+from jax import numpy as jnp
+
+import excavator_env
+from controllers import operator
+from excavator_env.circuits import get_circuit
+from excavator_env.cycles import Cycle, get_cycle
+from excavator_env.cycles.jcmas import inverse_kinematics
+from excavator_env.energy import LEDGER_KEYS, SHARE_KEYS, shares, tree_to_float
+from excavator_env.integrate import n_substeps
+from excavator_env.params import ACTUATORS, get_machine
+from excavator_env.params.types import MachineParams
+from excavator_env.rollout import simulate_cycle
+from experiments.config import RunConfig, apply_overrides, dump_config
+from experiments.plots import plot_power_distribution, plot_strokes
+
+RESULT_SCHEMA = "excavator-gym/result/v1"
+
+
+@dataclass(frozen=True)
+class Run:
+    """A finished simulation: its config, cycle, ledger [J] and timeseries (numpy)."""
+
+    config: RunConfig
+    cycle: Cycle
+    ledger: dict[str, float]
+    series: dict[str, np.ndarray]
+
+
+def build_machine(config: RunConfig) -> MachineParams:
+    """The machine's parameter set with the config's overrides applied."""
+    return apply_overrides(get_machine(config.machine.name), config.machine.params)
+
+
+def operator_params(config: RunConfig, machine: MachineParams) -> operator.OperatorParams:
+    """Default operator gains for the machine, with the config's gains where given."""
+    params = operator.default_params(machine)
+    if config.operator.gain is not None:
+        params = params.__class__(**{**vars(params), "gain": jnp.full(3, config.operator.gain)})
+    if config.operator.integral_gain is not None:
+        gains = jnp.full(3, config.operator.integral_gain)
+        params = params.__class__(**{**vars(params), "integral_gain": gains})
+    return params
+
+
+def run_simulation(config: RunConfig) -> Run:
+    """Simulate the configured cycle; deterministic for a given config."""
+    machine = build_machine(config)
+    control_dt, sim_dt = config.integrator.control_dt, config.integrator.sim_dt
+    n_sub = n_substeps(control_dt, sim_dt)
+    cycle = get_cycle(config.cycle, machine, control_dt)
+    theta0 = jnp.asarray(inverse_kinematics(machine.linkage, cycle.waypoints[0]))
+    _, ledger, series = simulate_cycle(
+        get_circuit(config.circuit), machine, operator_params(config, machine),
+        jnp.asarray(cycle.x_ref), jnp.asarray(cycle.v_ref), theta0,
+        jnp.asarray(machine.drive.speed_nominal), control_dt, n_sub,
+    )  # fmt: skip
+    host = jax.device_get(series)
+    flat = {k: np.asarray(v) for k, v in host.items() if k != "ledger_step"}
+    for key, value in host["ledger_step"].items():
+        flat[f"energy_{key}"] = np.asarray(value)
+    return Run(config, cycle, tree_to_float(ledger), flat)
+
+
+def tracking(run: Run) -> dict:
+    """RMS and max stroke error [m] over all actuators, and the max per actuator."""
+    err = run.series["x"] - run.cycle.x_ref
+    per_max = np.abs(err).max(axis=0)
+    return {
+        "rms_m": float(np.sqrt(np.mean(err**2))),
+        "max_m": float(per_max.max()),
+        "per_actuator_max_m": {a: float(v) for a, v in zip(ACTUATORS, per_max, strict=True)},
+        "per_actuator_rms_m": {
+            a: float(v) for a, v in zip(ACTUATORS, np.sqrt(np.mean(err**2, axis=0)), strict=True)
+        },
+    }
+
+
+def result_record(run: Run, config_sha256: str) -> dict:
+    """The ``excavator-gym/result/v1`` record of a run."""
+    cfg = run.config
+    return {
+        "schema": RESULT_SCHEMA,
+        "machine": cfg.machine.name,
+        "circuit": cfg.circuit,
+        "strategy": cfg.strategy,
+        "cycle": cfg.cycle,
+        "seed": cfg.seed,
+        "duration_s": run.cycle.duration,
+        "control_dt": cfg.integrator.control_dt,
+        "sim_dt": cfg.integrator.sim_dt,
+        "energy_J": {k: run.ledger[k] for k in LEDGER_KEYS},
+        "share_of_input": shares(run.ledger),
+        "tracking": tracking(run),
+        "config_sha256": config_sha256,
+        "versions": {
+            "excavator_env": excavator_env.__version__,
+            "jax": jax.__version__,
+            "numpy": np.__version__,
+            "python": platform.python_version(),
+            "platform": platform.platform(),
+        },
+    }
+
+
+def timeseries_rows(run: Run) -> tuple[list[str], np.ndarray]:
+    """Columns and rows of ``timeseries.csv`` (DESIGN.md section 7), one row per control_dt."""
+    s, dt = run.series, run.config.integrator.control_dt
+    columns = {"t": (np.arange(run.cycle.n_steps) + 1) * dt}
+    for key in ("p_pump", "p_ls", "q_pump", "alpha"):
+        columns[key] = s[key]
+    for i, a in enumerate(ACTUATORS):
+        columns[f"x_{a}"] = s["x"][:, i]
+        columns[f"v_{a}"] = s["v"][:, i]
+        columns[f"p_{a}_a"] = s["p_a"][:, i]
+        columns[f"p_{a}_b"] = s["p_b"][:, i]
+        columns[f"q_{a}"] = s["q_a"][:, i]
+        columns[f"spool_{a}"] = s["spool_cmd"][:, i]
+        columns[f"x_ref_{a}"] = run.cycle.x_ref[:, i]
+    for key in LEDGER_KEYS:
+        columns[f"power_{key}"] = s[f"energy_{key}"] / dt  # mean power over the interval
+    names = list(columns)
+    return names, np.column_stack(
+        [np.broadcast_to(columns[n], (run.cycle.n_steps,)) for n in names]
+    )
+
+
+def write_run(run: Run, out_dir: str) -> dict:
+    """Write config.resolved.yaml, result.json, timeseries.csv and the plots; return the record."""
+    os.makedirs(out_dir, exist_ok=True)
+    text = dump_config(run.config)
+    with open(os.path.join(out_dir, "config.resolved.yaml"), "w") as fh:
+        fh.write(text)
+    record = result_record(run, hashlib.sha256(text.encode()).hexdigest())
+    with open(os.path.join(out_dir, "result.json"), "w") as fh:
+        json.dump(record, fh, indent=2)
+    names, rows = timeseries_rows(run)
+    with open(os.path.join(out_dir, "timeseries.csv"), "w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(names)
+        writer.writerows(rows.tolist())
+    t = rows[:, 0]
+    powers = {k: run.series[f"energy_{k}"] / run.config.integrator.control_dt for k in LEDGER_KEYS}
+    title = f"{run.config.machine.name} / {run.config.strategy} / {run.config.cycle}"
+    plot_power_distribution(t, powers, os.path.join(out_dir, "power_distribution.png"), title)
+    plot_strokes(t, run.series["x"], run.cycle.x_ref, os.path.join(out_dir, "strokes.png"), title)
+    return record
+
+
+def format_table(record: dict) -> str:
+    """The loss breakdown as a text table (energy [J] and share of input)."""
+    energy, share = record["energy_J"], record["share_of_input"]
+    lines = [f"{'category':15s} {'energy [J]':>12s} {'share':>8s}"]
+    lines.append(f"{'input':15s} {energy['input']:12.1f} {1.0:8.3f}")
+    for key in SHARE_KEYS:
+        lines.append(f"{key:15s} {energy[key]:12.1f} {share[key]:8.3f}")
+    lines.append(f"{'fluid_stored':15s} {energy['fluid_stored']:12.1f}")
+    res = energy["residual"]
+    lines.append(f"{'residual':15s} {res:12.1f} {res / energy['input']:8.4f}")
+    tr = record["tracking"]
+    lines.append(f"tracking: rms {tr['rms_m'] * 1e3:.2f} mm, max {tr['max_m'] * 1e3:.2f} mm")
+    return "\n".join(lines)
