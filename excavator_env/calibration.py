@@ -24,8 +24,9 @@ class CalibrationParameter(NamedTuple):
 
 
 CALIBRATION_VECTOR = (
-    # lower bound: the cycles need at most 80 % of the pump flow (10 l/min peak demand)
-    CalibrationParameter("drive.speed_nominal", "rad/s", 1080.0 * RPM, 3000.0 * RPM),
+    # lower bound: the cycles need at most 80 % of the pump flow at the relief setting (10 l/min
+    # peak demand, 12.5 l/min delivered at 12 MPa after slip)
+    CalibrationParameter("drive.speed_nominal", "rad/s", 1135.0 * RPM, 3000.0 * RPM),
     CalibrationParameter("pav.margin", "Pa", 0.3 * MPA, 2.5 * MPA),
     CalibrationParameter("pump.viscous_coefficient", "-", 1.0e4, 1.0e6),
     CalibrationParameter("lines.zeta_scale", "-", 0.2, 10.0),

@@ -12,6 +12,7 @@ Two views of one model share every component call:
   in the 3x3 velocity solve; positions follow the new velocities (symplectic Euler).
 """
 
+from functools import partial
 from typing import NamedTuple
 
 import equinox as eqx
@@ -50,7 +51,7 @@ class Command(NamedTuple):
 
 
 class Flows(NamedTuple):
-    """Every flow [m^3/s] of the circuit at one set of pressures, with the slopes the solver needs."""
+    """Every flow [m^3/s] of the circuit at one set of pressures, with the solver's slopes."""
 
     pump: Array
     pump_slope: Array
@@ -210,6 +211,55 @@ def _generalised_forces(
     )
 
 
+def _solve_pressures(
+    params: MachineParams,
+    state: PlantState,
+    v: Array,
+    c_a: Array,
+    c_b: Array,
+    c_sys: Array,
+    target: Array,
+    target_slope: Array,
+    dt: float,
+    f: Flows,
+) -> tuple[Array, Array, Array, Array]:
+    """One linearly-implicit step of gallery, chambers and PAV for flows linearised in ``f``.
+
+    Each chamber couples only to its twin (leakage) and to the gallery, so the chamber increments
+    are affine in the gallery increment and one scalar equation remains (an arrowhead system).
+    Returns the increments of gallery and chamber pressures [Pa] and of the PAV opening.
+    """
+    cyl, pav_p = params.cylinders, params.pav
+    f_sys, f_a, f_b, _ = _net_inflows(params, f, state.p_a, state.p_b, v)
+    g_ab = cyl.leak_internal
+    m11 = c_a + f.pa_slope + f.at_slope - f.mu_a_slope + g_ab
+    m22 = c_b + f.pb_slope + f.bt_slope - f.mu_b_slope + g_ab + cyl.leak_external
+    det = m11 * m22 - g_ab * g_ab
+    # chamber increments as affine functions of the gallery increment: d = alpha + beta * d_sys
+    alpha_a, beta_a = (m22 * f_a + g_ab * f_b) / det, (m22 * f.pa_slope + g_ab * f.pb_slope) / det
+    alpha_b, beta_b = (m11 * f_b + g_ab * f_a) / det, (m11 * f.pb_slope + g_ab * f.pa_slope) / det
+    rhs_sys = f_sys + jnp.sum(f.pa_slope * alpha_a + f.pb_slope * alpha_b)
+    lhs_sys = (
+        c_sys
+        - f.pump_slope
+        + f.pav_slope_p
+        + f.relief_slope
+        + jnp.sum(f.pa_slope * (1.0 - beta_a) + f.pb_slope * (1.0 - beta_b))
+    )
+    # PAV spool, implicit: y' = y + h (y*(p') - y') / (1 + h), linear in the gallery increment
+    h = dt / pav_p.time_constant
+    dy0, dy1 = h * (target - state.pav) / (1.0 + h), h * target_slope / (1.0 + h)
+    d_sys_free = (rhs_sys - f.pav_slope_y * dy0) / (lhs_sys + f.pav_slope_y * dy1)
+    dy_free = dy0 + dy1 * d_sys_free
+    rate_step = pav_p.rate * dt
+    y_free = state.pav + dy_free
+    limited = (jnp.abs(dy_free) > rate_step) | (y_free < 0.0) | (y_free > 1.0)
+    y_limited = jnp.clip(state.pav + jnp.clip(dy_free, -rate_step, rate_step), 0.0, 1.0)
+    dy = jnp.where(limited, y_limited - state.pav, dy_free)
+    d_sys = jnp.where(limited, (rhs_sys - f.pav_slope_y * dy) / lhs_sys, d_sys_free)
+    return d_sys, alpha_a + beta_a * d_sys, alpha_b + beta_b * d_sys, dy
+
+
 def step(
     params: MachineParams, state: PlantState, command: Command, dt: float
 ) -> tuple[PlantState, dict[str, Array]]:
@@ -236,38 +286,21 @@ def step(
 
     # valves + hoses + chambers: one linearly-implicit step of all pressures and the PAV
     f = _flows(params, state.p_sys, state.p_a, state.p_b, state.pav, spool, speed, v)
-    f_sys, f_a, f_b, _ = _net_inflows(params, f, state.p_a, state.p_b, v)
     vol_a, vol_b = cylinder.chamber_volumes(cyl, x, stroke)
     c_a, c_b = capacitance(fl, vol_a) / dt, capacitance(fl, vol_b) / dt
     c_sys = capacitance(fl, params.lines.pump_gallery_volume) / dt
-    g_ab = cyl.leak_internal
-    m11 = c_a + f.pa_slope + f.at_slope - f.mu_a_slope + g_ab
-    m22 = c_b + f.pb_slope + f.bt_slope - f.mu_b_slope + g_ab + cyl.leak_external
-    det = m11 * m22 - g_ab * g_ab
-    # chamber increments as affine functions of the gallery increment: d = alpha + beta * d_sys
-    alpha_a, beta_a = (m22 * f_a + g_ab * f_b) / det, (m22 * f.pa_slope + g_ab * f.pb_slope) / det
-    alpha_b, beta_b = (m11 * f_b + g_ab * f_a) / det, (m11 * f.pb_slope + g_ab * f.pa_slope) / det
-    rhs_sys = f_sys + jnp.sum(f.pa_slope * alpha_a + f.pb_slope * alpha_b)
-    lhs_sys = (
-        c_sys
-        - f.pump_slope
-        + f.pav_slope_p
-        + f.relief_slope
-        + jnp.sum(f.pa_slope * (1.0 - beta_a) + f.pb_slope * (1.0 - beta_b))
-    )
-    # PAV spool, implicit: y' = y + h (y*(p') - y') / (1 + h), linear in the gallery increment
-    h = dt / pav_p.time_constant
     target, target_slope = valves.pav_target(pav_p, state.p_sys, f.p_ls)
-    dy0, dy1 = h * (target - state.pav) / (1.0 + h), h * target_slope / (1.0 + h)
-    d_sys_free = (rhs_sys - f.pav_slope_y * dy0) / (lhs_sys + f.pav_slope_y * dy1)
-    dy_free = dy0 + dy1 * d_sys_free
-    rate_step = pav_p.rate * dt
-    y_free = state.pav + dy_free
-    limited = (jnp.abs(dy_free) > rate_step) | (y_free < 0.0) | (y_free > 1.0)
-    y_limited = jnp.clip(state.pav + jnp.clip(dy_free, -rate_step, rate_step), 0.0, 1.0)
-    dy = jnp.where(limited, y_limited - state.pav, dy_free)
-    d_sys = jnp.where(limited, (rhs_sys - f.pav_slope_y * dy) / lhs_sys, d_sys_free)
-    d_a, d_b = alpha_a + beta_a * d_sys, alpha_b + beta_b * d_sys
+    solve = partial(_solve_pressures, params, state, v, c_a, c_b, c_sys, target, target_slope, dt)
+    d_sys, d_a, d_b, dy = solve(f)
+    # check and relief valves switch hard: linearise them again where the first solve landed
+    mu_a, mu_a_s = valves.makeup_flow(params.makeup, f.p_gallery, state.p_a + d_a)
+    mu_b, mu_b_s = valves.makeup_flow(params.makeup, f.p_gallery, state.p_b + d_b)
+    relief, relief_s = valves.relief_flow(params.relief, state.p_sys + d_sys)
+    f = f._replace(
+        mu_a=mu_a - mu_a_s * d_a, mu_a_slope=mu_a_s, mu_b=mu_b - mu_b_s * d_b, mu_b_slope=mu_b_s,
+        relief=relief - relief_s * d_sys, relief_slope=relief_s,
+    )  # fmt: skip
+    d_sys, d_a, d_b, dy = solve(f)
     p_sys, p_a, p_b = state.p_sys + d_sys, state.p_a + d_a, state.p_b + d_b
 
     # the flows actually transported: the linearisation the solve used, so every node balances

@@ -1,11 +1,12 @@
 """JCMAS-style free-space cycles (digging-and-loading, levelling), scaled as seed 004 did.
 
-A cycle is a list of bucket-tip waypoints (position, bucket angle, time) in the base frame.
+A cycle is a list of bucket-tip waypoints (position and bucket angle) in the base frame.
 Inverse kinematics turns each waypoint into joint angles and then cylinder strokes; strokes are
-joined by smooth trapezoidal segments that start and stop at rest. Seed 004 scaled JCMAS H020 to loading height 1.2 m, digging depth 0.75 m,
-levelling length 1.7 m, no swing; it gives no timing. Timing here is chosen so that the cycle's
-peak flow demand stays under 80 % of the pumps' flow and each section's demand under what its
-spool passes at the PAV margin (docs/cycles.md, checked by tests/test_cycles.py).
+joined by smooth trapezoidal segments that start and stop at rest. Seed 004 scaled JCMAS H020
+to loading height 1.2 m, digging depth 0.75 m, levelling length 1.7 m, no swing; it gives no
+timing. Each segment here is timed so that the cycle's peak flow demand stays at most 80 % of
+the pumps' flow and each section's under what its spool passes at 1 MPa (docs/cycles.md,
+checked by tests/test_cycles.py).
 """
 
 from collections.abc import Callable

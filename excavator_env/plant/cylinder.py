@@ -70,6 +70,6 @@ def end_stop_force(cyl: CylinderParams, x: Array, v: Array, stroke: Array) -> Ar
 
 
 def end_stop_damping(cyl: CylinderParams, x: Array, stroke: Array) -> Array:
-    """[N s/m] the end-stop damping active at ``x`` (the part the velocity solve treats implicitly)."""
+    """[N s/m] end-stop damping active at ``x`` (the velocity solve treats it implicitly)."""
     pen = smooth_relu(-x, _END_STOP_WIDTH) + smooth_relu(x - stroke, _END_STOP_WIDTH)
     return cyl.end_damping * jnp.tanh(pen / _END_STOP_WIDTH)

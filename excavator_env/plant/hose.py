@@ -29,7 +29,7 @@ def hose_pressure_drop(fluid: FluidParams, hose: HoseParams, q: Array) -> Array:
     """[Pa] pressure drop along a hose for flow ``q`` [m^3/s]; odd in ``q``.
 
     ``dp = (lambda L/d + zeta) rho v|v| / 2`` with ``v = 4q/(pi d^2)``. Written as
-    ``(lambda Re) mu L v / (2 d^2) + zeta rho v|v|/2`` so that the laminar limit is Hagen-Poiseuille.
+    ``(lambda Re) mu L v / (2 d^2) + zeta rho v|v|/2``: the laminar limit is Hagen-Poiseuille.
     """
     area = jnp.pi / 4.0 * hose.diameter**2
     v = q / area

@@ -1,4 +1,4 @@
-"""Turbulent orifice with the laminar transition polynomial of Ellman & Piche (seed 004 eqs. 1-2)."""
+"""Turbulent orifice with Ellman & Piche's laminar polynomial (seed 004 eqs. 1-2)."""
 
 from jax import Array
 from jax import numpy as jnp

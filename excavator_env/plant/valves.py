@@ -52,7 +52,7 @@ def edge_flow(
 def ls_pressure(
     spools: SpoolValveParams, position: Array, p_port_a: Array, p_port_b: Array, p_tank: Array
 ) -> Array:
-    """[Pa] highest active load pressure passed to the PAV (tank pressure with all spools neutral)."""
+    """[Pa] highest active load pressure for the PAV (tank pressure with all spools neutral)."""
     width = spools.ls_smoothing
     active_a = ramp01((position - spools.deadband) / width)
     active_b = ramp01((-position - spools.deadband) / width)

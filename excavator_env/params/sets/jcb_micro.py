@@ -39,9 +39,9 @@ P_ATM = 1.013e5  # [Pa] absolute tank pressure
 
 # Calibrated vector (experiments/calibrate_jcb_micro.py, target seed 004 Table 5, digging cycle)
 CALIBRATED = {  # best fit found; it misses Table 5 (docs/calibration.md gives the residuals)
-    "drive.speed_nominal": 113.101,  # [rad/s] (1080 r/min, the lower bound set by the cycles)
-    "pav.margin": 1.39729e6,  # [Pa]
-    "pump.viscous_coefficient": 7.83637e5,  # [-]
+    "drive.speed_nominal": 118.857,  # [rad/s] (1135 r/min, the lower bound set by the cycles)
+    "pav.margin": 1.45682e6,  # [Pa]
+    "pump.viscous_coefficient": 7.66699e5,  # [-]
     "lines.zeta_scale": 10.0,  # [-] (upper bound)
 }
 
@@ -177,7 +177,8 @@ def parameters(calibrated: dict[str, float] | None = None) -> MachineParams:
     )
     makeup = MakeupParams(
         p_crack=0.02 * MPA,  # [Pa] [estimate] soft check-valve spring
-        conductance=10.0 * LPM / (0.1 * MPA),  # [m^3/(s Pa)] [estimate] 10 l/min at 0.1 MPa
+        # [estimate] sized for the suction flow of a falling front: 60 l/min at 0.05 MPa
+        conductance=60.0 * LPM / (0.05 * MPA),  # [m^3/(s Pa)]
         smoothing=5.0e3,  # [Pa] [estimate]
     )
     pump = GearPumpParams(

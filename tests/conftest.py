@@ -1,0 +1,45 @@
+"""Shared fixtures: simulated cycles, compiled once per cycle and step size."""
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from controllers import operator
+from excavator_env.circuits import open_centre
+from excavator_env.cycles import get_cycle
+from excavator_env.cycles.jcmas import inverse_kinematics
+from excavator_env.params import get_machine
+from excavator_env.rollout import simulate_cycle
+
+CONTROL_DT = 0.02  # [s] the default control interval
+DEFAULT_SUBSTEPS = 10  # sim_dt = 2 ms, the default
+
+
+@pytest.fixture(scope="session")
+def machine():
+    return get_machine("jcb_micro")
+
+
+def run_cycle(machine, name: str, n_sub: int):
+    cycle = get_cycle(name, machine, CONTROL_DT)
+    theta0 = jnp.asarray(inverse_kinematics(machine.linkage, cycle.waypoints[0]))
+    _, ledger, series = simulate_cycle(
+        open_centre, machine, operator.default_params(machine), jnp.asarray(cycle.x_ref),
+        jnp.asarray(cycle.v_ref), theta0, jnp.asarray(machine.drive.speed_nominal),
+        CONTROL_DT, n_sub,
+    )  # fmt: skip
+    return (
+        cycle,
+        {k: float(v) for k, v in ledger.items()},
+        {k: np.asarray(v) for k, v in series.items() if k != "ledger_step"},
+    )
+
+
+@pytest.fixture(scope="session")
+def cycle_runs(machine):
+    """(cycle name, substeps) -> (cycle, ledger, series) for both cycles at 2 ms and 1 ms."""
+    return {
+        (name, n): run_cycle(machine, name, n)
+        for name in ("jcmas_digging", "jcmas_levelling")
+        for n in (DEFAULT_SUBSTEPS, 2 * DEFAULT_SUBSTEPS)
+    }

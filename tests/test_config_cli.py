@@ -1,0 +1,63 @@
+"""Configs and the CLI: bad input names the field; a simulate run writes the fixed formats."""
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from excavator_env.integrate import n_substeps
+from experiments.cli import main
+from experiments.config import load_config
+
+CSV_INTEGRATION_RTOL = 1e-5  # float32 energies written and re-summed in float64
+
+
+@pytest.mark.parametrize(
+    ("overrides", "field"),
+    [
+        (["machine.name=nope"], "machine"),
+        (["circuit=nope"], "circuit"),
+        (["cycle=nope"], "cycle"),
+        (["bogus.key=1"], "bogus"),
+        (["integrator.sim_dt=0.003"], "integrator.sim_dt"),
+        (["integrator.sim_dt=-0.001"], "sim_dt"),
+        (["machine.params.cylinders.dead_volume_a=[-1e-4, 1e-4, 1e-4]"], "dead_volume_a"),
+        (["machine.params.pav.no_such=1"], "pav.no_such"),
+        (["machine.params.pav.margin=[1, 2]"], "pav.margin"),
+    ],
+)
+def test_bad_input_names_the_field(capsys, overrides, field):
+    argv = ["simulate"] + [a for o in overrides for a in ("--set", o)]
+    assert main(argv) == 2
+    assert field in capsys.readouterr().err
+
+
+def test_substeps_checked_with_relative_tolerance():
+    assert n_substeps(0.02, 0.002) == 10
+    assert n_substeps(0.02, 0.02 / 7) == 7
+    with pytest.raises(ValueError, match="sim_dt"):
+        n_substeps(0.02, 0.0015)
+
+
+def test_set_applies_a_dotted_override():
+    config = load_config(None, ["cycle=jcmas_levelling"])
+    assert config.cycle == "jcmas_levelling"
+
+
+def test_simulate_writes_the_fixed_formats(tmp_path, capsys):
+    out = tmp_path / "run"
+    argv = ["simulate", "--machine", "jcb_micro", "--circuit", "open_centre"]
+    assert main([*argv, "--cycle", "jcmas_digging", "--out", str(out)]) == 0
+    assert "residual" in capsys.readouterr().out
+    record = json.loads((out / "result.json").read_text())
+    assert record["schema"] == "excavator-gym/result/v1"
+    assert set(record["energy_J"]) >= {"input", "pav", "valves", "residual"}
+    assert (out / "config.resolved.yaml").exists()
+    assert (out / "power_distribution.png").stat().st_size > 0
+    with open(out / "timeseries.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    dt = record["control_dt"]
+    for key in ("input", "pav", "valves"):
+        integral = sum(float(r[f"power_{key}"]) for r in rows) * dt
+        np.testing.assert_allclose(integral, record["energy_J"][key], rtol=CSV_INTEGRATION_RTOL)
