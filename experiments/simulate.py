@@ -7,6 +7,7 @@ import os
 import platform
 from dataclasses import dataclass
 
+import equinox as eqx
 import jax
 import numpy as np
 from jax import numpy as jnp
@@ -46,10 +47,10 @@ def operator_params(config: RunConfig, machine: MachineParams) -> operator.Opera
     """Default operator gains for the machine, with the config's gains where given."""
     params = operator.default_params(machine)
     if config.operator.gain is not None:
-        params = params.__class__(**{**vars(params), "gain": jnp.full(3, config.operator.gain)})
+        params = eqx.tree_at(lambda p: p.gain, params, jnp.full(3, config.operator.gain))
     if config.operator.integral_gain is not None:
         gains = jnp.full(3, config.operator.integral_gain)
-        params = params.__class__(**{**vars(params), "integral_gain": gains})
+        params = eqx.tree_at(lambda p: p.integral_gain, params, gains)
     return params
 
 
