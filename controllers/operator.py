@@ -45,7 +45,8 @@ def default_params(machine: MachineParams) -> OperatorParams:
         integral_gain=jnp.full(3, 40.0),  # [1/(m s)]
         feedforward_extend=open_range * cyl.area_a / flow_per_opening,
         feedforward_retract=open_range * cyl.area_b / flow_per_opening,
-        deadband=sp.deadband,
+        # the first edge to open is the tank edge: overrunning loads move from there on
+        deadband=sp.deadband - sp.meter_out_lead,
         deadband_width=0.02,
         integral_limit=0.01,
     )

@@ -1,8 +1,8 @@
 """Calibrate the jcb_micro vector to seed 004 Table 5 on ``jcmas_digging`` (never levelling).
 
-Fits the four parameters of :data:`excavator_env.calibration.CALIBRATION_VECTOR` by bounded least
+Fits the five parameters of :data:`excavator_env.calibration.CALIBRATION_VECTOR` by bounded least
 squares on the loss shares (pump, PAV, valves, hoses, actuators) and the total input, prints the
-fit and each parameter's sensitivity (d share / d log parameter), and writes the result as JSON.
+fit and each parameter's sensitivity (error change per 10 % of its range), writes it as JSON.
 
     python experiments/calibrate_jcb_micro.py --out calibration.json
 """
@@ -31,7 +31,8 @@ TARGET_SHARES = {  # [-] seed 004 Table 5, shares of total input
     "hoses": 0.0898,
     "actuators": 0.0239,
 }
-INPUT_WEIGHT = 0.1  # relative input error of 10 % counts as much as 1 percentage point... x10
+SHARE_TOLERANCE = 3.0  # [pp] issue 2 acceptance: every share within 3 points of Table 5
+INPUT_TOLERANCE = 0.10  # [-] issue 2 acceptance: total input within 10 % of Table 5
 CONTROL_DT = 0.02  # [s]
 N_SUBSTEPS = 10  # sim_dt = 2 ms, the default
 
@@ -42,10 +43,9 @@ def make_evaluator():
     cycle = get_cycle("jcmas_digging", base, CONTROL_DT)
     theta0 = jnp.asarray(inverse_kinematics(base.linkage, cycle.waypoints[0]))
     x_ref, v_ref = jnp.asarray(cycle.x_ref), jnp.asarray(cycle.v_ref)
-    zeta_ref = jcb_micro.CALIBRATED["lines.zeta_scale"]
 
     def one(vector):
-        machine = apply_vector(base, vector, zeta_ref)
+        machine = apply_vector(base, vector)
         _, ledger, _ = simulate_cycle(
             open_centre, machine, operator.default_params(machine), x_ref, v_ref, theta0,
             machine.drive.speed_nominal, CONTROL_DT, N_SUBSTEPS,
@@ -57,11 +57,11 @@ def make_evaluator():
 
 
 def residuals(total: np.ndarray, shares: np.ndarray) -> np.ndarray:
-    """Share errors in percentage points, and the input error in units of 10 %."""
+    """Share and input errors, each in units of its acceptance tolerance (|r| < 1 passes)."""
     target = np.array(list(TARGET_SHARES.values()))
-    share_pp = 100.0 * (shares - target)
-    input_err = (total / TARGET_INPUT - 1.0) / INPUT_WEIGHT
-    return np.concatenate([share_pp, input_err[..., None]], axis=-1)
+    share_err = 100.0 * (shares - target) / SHARE_TOLERANCE
+    input_err = (total / TARGET_INPUT - 1.0) / INPUT_TOLERANCE
+    return np.concatenate([share_err, input_err[..., None]], axis=-1)
 
 
 def main() -> None:
@@ -70,28 +70,23 @@ def main() -> None:
     args = parser.parse_args()
     evaluate = make_evaluator()
     lower, upper = bounds()
-    log_lo, log_hi = np.log(lower), np.log(upper)
-    start = np.log([jcb_micro.CALIBRATED[p.name] for p in CALIBRATION_VECTOR])
-    step = 1e-2  # [-] relative finite-difference step on each parameter
+    span = upper - lower
+    # each parameter is fitted as its fraction of the way from its lower to its upper bound
+    start = (np.array([jcb_micro.CALIBRATED[p.name] for p in CALIBRATION_VECTOR]) - lower) / span
+    step = 1e-2  # [-] finite-difference step, 1 % of each parameter's range
 
     def fun_and_jac(u):
-        batch = np.vstack([u] + [u + step * e for e in np.eye(len(u))])
-        total, shares = evaluate(jnp.asarray(np.exp(batch), dtype=jnp.float32))
+        batch = lower + span * np.vstack([u] + [u + step * e for e in np.eye(len(u))])
+        total, shares = evaluate(jnp.asarray(batch, dtype=jnp.float32))
         res = residuals(np.asarray(total, np.float64), np.asarray(shares, np.float64))
         return res[0], ((res[1:] - res[0]) / step).T
 
-    cache = {}
-
-    def fun(u):
-        cache["last"] = fun_and_jac(u)
-        return cache["last"][0]
-
     fit = least_squares(
-        fun, np.clip(start, log_lo, log_hi), jac=lambda u: fun_and_jac(u)[1],
-        bounds=(log_lo, log_hi), x_scale=1.0, max_nfev=40,
+        lambda u: fun_and_jac(u)[0], np.clip(start, 0.0, 1.0 - step),
+        jac=lambda u: fun_and_jac(u)[1], bounds=(0.0, 1.0 - step), max_nfev=60,
     )  # fmt: skip
     res, jac = fun_and_jac(fit.x)
-    values = np.exp(fit.x)
+    values = lower + span * fit.x
     total, shares = evaluate(jnp.asarray(values[None], dtype=jnp.float32))
     print("fitted vector:")
     for p, v in zip(CALIBRATION_VECTOR, values, strict=True):
@@ -101,9 +96,9 @@ def main() -> None:
     for i, key in enumerate(TARGET_SHARES):
         model, seed = 100 * float(shares[0, i]), 100 * TARGET_SHARES[key]
         print(f"  {key:10s} {model:6.2f}  {seed:6.2f}  {model - seed:+6.2f}")
-    print("sensitivity d(share pp, input/10 %) / d log(parameter):")
+    print("sensitivity: change of (error / tolerance) per 10 % of each parameter's range")
     names = [*TARGET_SHARES, "input"]
-    for p, column in zip(CALIBRATION_VECTOR, jac.T, strict=True):
+    for p, column in zip(CALIBRATION_VECTOR, 0.1 * jac.T, strict=True):
         print(
             f"  {p.name:28s} "
             + " ".join(f"{n}={c:+.2f}" for n, c in zip(names, column, strict=True))

@@ -161,6 +161,10 @@ def check_machine(params: MachineParams) -> None:
     for name in ("dead_volume_a", "dead_volume_b"):
         if np.any(np.asarray(getattr(cyl, name)) <= 0.0):
             raise ValueError(f"machine.params.cylinders.{name}: volumes must be > 0")
+    for line in ("pump_line", "work_lines_a", "work_lines_b", "return_line"):
+        for name in ("diameter", "length"):
+            if np.any(np.asarray(getattr(getattr(params.lines, line), name)) <= 0.0):
+                raise ValueError(f"machine.params.lines.{line}.{name}: must be > 0")
     if not math.isfinite(params.lines.pump_gallery_volume) or params.lines.pump_gallery_volume <= 0:
         raise ValueError("machine.params.lines.pump_gallery_volume: must be > 0")
 

@@ -7,7 +7,6 @@ from excavator_env.cycles import CYCLES, get_cycle
 from excavator_env.plant.pump import gear_pump
 
 SUPPLY_FRACTION = 0.8  # DESIGN.md section 5: at most 80 % of the smallest supply flow
-SECTION_FLOW = 5.3 / 60000.0 * 0.84  # [m^3/s] 4.45 l/min: 84 % of the smallest Table 2 spool
 
 
 @pytest.mark.parametrize("name", CYCLES)
@@ -23,4 +22,6 @@ def test_strokes_in_range_and_flow_within_supply(machine, name):
     p_max = float(np.asarray(machine.relief.p_crack)[0])
     supply = float(gear_pump(machine.pump, machine.fluid, machine.drive.speed_nominal, p_max).flow)
     assert demand.sum(axis=1).max() <= SUPPLY_FRACTION * supply
-    assert demand.max() <= SECTION_FLOW
+    # each section at most what the smallest spool passes fully open at the PAV margin
+    kv = float(np.min(np.asarray(machine.spools.kv_pa)))
+    assert demand.max() <= kv * np.sqrt(float(machine.pav.margin))

@@ -22,7 +22,7 @@ from jax import numpy as jnp
 from excavator_env.params.types import MachineParams
 from excavator_env.plant import cylinder, linkage, valves
 from excavator_env.plant.fluid import capacitance, compression_energy
-from excavator_env.plant.hose import hose_pressure_drop
+from excavator_env.plant.hose import hose_pressure_drop, hose_volume
 from excavator_env.plant.orifice import orifice_flow
 from excavator_env.plant.pump import gear_pump
 
@@ -186,11 +186,17 @@ def _mechanical_energy(params: MachineParams, theta: Array, omega: Array) -> Arr
     return linkage.potential_energy(lk, theta) + linkage.kinetic_energy(lk, theta, omega)
 
 
+def _chamber_volumes(params: MachineParams, x: Array) -> tuple[Array, Array]:
+    """[m^3] oil volumes on either side of each piston, work-line hoses lumped in (DESIGN.md 3)."""
+    lines = params.lines
+    v_a, v_b = cylinder.chamber_volumes(params.cylinders, x, params.linkage.cylinder_stroke)
+    return v_a + hose_volume(lines.work_lines_a), v_b + hose_volume(lines.work_lines_b)
+
+
 def _stored_energy(params: MachineParams, state: PlantState) -> Array:
     """[J] compression energy in gallery and chambers."""
-    fl, cyl = params.fluid, params.cylinders
-    x = linkage.strokes(params.linkage, state.theta)
-    v_a, v_b = cylinder.chamber_volumes(cyl, x, params.linkage.cylinder_stroke)
+    fl = params.fluid
+    v_a, v_b = _chamber_volumes(params, linkage.strokes(params.linkage, state.theta))
     return (
         compression_energy(fl, params.lines.pump_gallery_volume, state.p_sys)
         + jnp.sum(compression_energy(fl, v_a, state.p_a))
@@ -286,7 +292,7 @@ def step(
 
     # valves + hoses + chambers: one linearly-implicit step of all pressures and the PAV
     f = _flows(params, state.p_sys, state.p_a, state.p_b, state.pav, spool, speed, v)
-    vol_a, vol_b = cylinder.chamber_volumes(cyl, x, stroke)
+    vol_a, vol_b = _chamber_volumes(params, x)
     c_a, c_b = capacitance(fl, vol_a) / dt, capacitance(fl, vol_b) / dt
     c_sys = capacitance(fl, params.lines.pump_gallery_volume) / dt
     target, target_slope = valves.pav_target(pav_p, state.p_sys, f.p_ls)
@@ -365,7 +371,7 @@ def rhs(params: MachineParams, state: PlantState, command: Command) -> tuple[Pla
     stroke = lk.cylinder_stroke
     f = _flows(params, state.p_sys, state.p_a, state.p_b, state.pav, state.spool, state.speed, v)
     f_sys, f_a, f_b, leak_loss = _net_inflows(params, f, state.p_a, state.p_b, v)
-    vol_a, vol_b = cylinder.chamber_volumes(cyl, x, stroke)
+    vol_a, vol_b = _chamber_volumes(params, x)
     target, _ = valves.pav_target(params.pav, state.p_sys, f.p_ls)
     fr = cyl.friction
     z_dot = v - cylinder.lugre_rate(fr, v) * state.z

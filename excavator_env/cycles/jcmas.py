@@ -66,39 +66,52 @@ def inverse_kinematics(lk: LinkageParams, wp: Waypoint) -> np.ndarray:
     return np.array([theta1, theta2, wp.bucket_angle - theta1 - theta2])
 
 
-RAMP_FRACTION = 0.2  # [-] share of a segment spent accelerating (and again decelerating)
+def _smoothstep(u: np.ndarray) -> np.ndarray:
+    """C1 ramp from 0 to 1 on ``u`` in [0, 1]; ``S(1 - u) = 1 - S(u)``, so ramps cross-fade."""
+    u = np.clip(u, 0.0, 1.0)
+    return 3.0 * u**2 - 2.0 * u**3
 
 
-def _trapezoid(s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Smooth trapezoidal profile over ``s`` in [0, 1]: position fraction and its derivative.
+def _smoothstep_area(u: np.ndarray) -> np.ndarray:
+    """Integral of :func:`_smoothstep` from 0 to ``u`` (``u`` clipped to [0, 1])."""
+    u = np.clip(u, 0.0, 1.0)
+    return u**3 - 0.5 * u**4
 
-    The velocity rises with a smoothstep over the first ``RAMP_FRACTION`` of the segment, holds,
-    and falls symmetrically: the constant-speed moves of a skilled operator, with a peak only
-    ``1 / (1 - RAMP_FRACTION)`` times the mean flow (a minimum-jerk segment's is 1.875).
+
+def _segment(tau: np.ndarray, duration: float, ramp: float) -> tuple[np.ndarray, np.ndarray]:
+    """Position fraction and its time derivative [1/s] of one segment at local time ``tau`` [s].
+
+    The speed rises over ``ramp`` seconds with a smoothstep, holds, and falls over the last
+    ``ramp`` seconds: the steady lever of a skilled operator. Zero before, one after the segment.
     """
-    r = RAMP_FRACTION
-    u_in, u_out = np.clip(s / r, 0.0, 1.0), np.clip((1.0 - s) / r, 0.0, 1.0)
-    area_in = r * (u_in**3 - 0.5 * u_in**4)
-    area_out = r * (u_out**3 - 0.5 * u_out**4)
-    position = np.where(
-        s < r, area_in, np.where(s > 1.0 - r, (1.0 - r) - area_out, 0.5 * r + (s - r))
+    cruise = duration - ramp  # [s] distance / peak speed
+    up, down = tau / ramp, (duration - tau) / ramp
+    area = np.where(
+        tau < duration - ramp,
+        ramp * _smoothstep_area(up) + np.maximum(tau - ramp, 0.0),
+        cruise - ramp * _smoothstep_area(down),
     )
-    speed = np.minimum(3 * u_in**2 - 2 * u_in**3, 3 * u_out**2 - 2 * u_out**3)
-    return position / (1.0 - r), speed / (1.0 - r)
+    speed = np.where(tau < 0.5 * duration, _smoothstep(up), _smoothstep(down))
+    inside = (tau > 0.0) & (tau < duration)
+    position = np.where(tau <= 0.0, 0.0, np.where(tau >= duration, 1.0, area / cruise))
+    return position, np.where(inside, speed / cruise, 0.0)
 
 
 @dataclass(frozen=True)
 class TimingRule:
     """How fast a cycle moves: every segment's peak flow demand is one design flow.
 
-    A skilled JCMAS operator moves at a steady speed; here each segment lasts long enough that
-    its peak total flow demand is ``supply_flow`` and no section's exceeds ``section_flow``.
+    A skilled JCMAS operator moves at a steady speed and blends one move into the next: each
+    segment lasts long enough that its peak total flow demand is ``supply_flow`` and no
+    section's exceeds ``section_flow``, and its deceleration overlaps the next one's
+    acceleration (both ``ramp`` long), so the demand never exceeds either segment's peak.
     """
 
     supply_flow: float  # [m^3/s] peak total demand of a segment
     section_flow: float  # [m^3/s] peak demand of any one section
-    min_duration: float  # [s] shortest segment
-    dwell: float  # [s] pause at each waypoint (dumping, setting the bucket down)
+    ramp: float  # [s] acceleration (and deceleration) time of a segment
+    min_duration: float  # [s] shortest segment, at least two ramps
+    settle: float  # [s] rest at the final pose, so the cycle ends still
 
 
 def segment_durations(params: MachineParams, knots: np.ndarray, rule: TimingRule) -> np.ndarray:
@@ -106,10 +119,11 @@ def segment_durations(params: MachineParams, knots: np.ndarray, rule: TimingRule
     cyl = params.cylinders
     delta = np.diff(knots, axis=0)
     volume = np.where(delta > 0, np.asarray(cyl.area_a) * delta, -np.asarray(cyl.area_b) * delta)
-    peak_factor = 1.0 / (1.0 - RAMP_FRACTION)  # peak over mean flow of a trapezoidal segment
-    by_supply = peak_factor * volume.sum(axis=1) / rule.supply_flow
-    by_section = peak_factor * volume.max(axis=1) / rule.section_flow
-    return np.maximum(np.maximum(by_supply, by_section), rule.min_duration)
+    # a segment moves its volume at its peak flow for (duration - ramp) seconds
+    cruise = np.maximum(
+        volume.sum(axis=1) / rule.supply_flow, volume.max(axis=1) / rule.section_flow
+    )
+    return np.maximum(cruise + rule.ramp, max(rule.min_duration, 2.0 * rule.ramp))
 
 
 def build_cycle(
@@ -119,28 +133,29 @@ def build_cycle(
     rule: TimingRule,
     control_dt: float,
 ) -> Cycle:
-    """Sample the stroke references of a waypoint list at ``control_dt``."""
+    """Sample the stroke references of a waypoint list at ``control_dt``.
+
+    Consecutive segments overlap by one ramp, so the strokes round each interior waypoint's
+    corner (by a few millimetres) instead of stopping there.
+    """
     lk = params.linkage
     strokes_at = jax.jit(lambda th: linkage.strokes(lk, th))
     poses = np.array([np.asarray(strokes_at(inverse_kinematics(lk, wp))) for wp in waypoints])
     stroke = np.asarray(lk.cylinder_stroke)
     if np.any(poses < 0.0) or np.any(poses > stroke):
         raise ValueError(f"cycle {name}: a waypoint needs a stroke outside the cylinders' range")
-    # each pose is held for a dwell, then the segment to the next pose follows
-    knots = np.repeat(poses, 2, axis=0)[1:]
-    moves = segment_durations(params, poses, rule)
-    durations = np.empty(len(knots) - 1)
-    durations[0::2] = moves
-    durations[1::2] = rule.dwell
-    times = np.concatenate([[0.0], np.cumsum(durations)])
-    n_steps = round(times[-1] / control_dt)
+    durations = segment_durations(params, poses, rule)
+    starts = np.concatenate([[0.0], np.cumsum(durations[:-1] - rule.ramp)])
+    n_steps = round((starts[-1] + durations[-1] + rule.settle) / control_dt)
     t = (np.arange(n_steps) + 1) * control_dt  # reference at the end of each control interval
-    seg = np.clip(np.searchsorted(times, t, side="right") - 1, 0, len(times) - 2)
-    span = np.maximum(times[seg + 1] - times[seg], control_dt)
-    shape, slope = _trapezoid(np.clip((t - times[seg]) / span, 0.0, 1.0))
-    delta = knots[seg + 1] - knots[seg]
-    x_ref = knots[seg] + shape[:, None] * delta
-    v_ref = slope[:, None] * delta / span[:, None]
+    x_ref = np.broadcast_to(poses[0], (n_steps, 3)).copy()
+    v_ref = np.zeros((n_steps, 3))
+    for start, duration, delta in zip(starts, durations, np.diff(poses, axis=0), strict=True):
+        shape, slope = _segment(t - start, duration, rule.ramp)
+        x_ref += shape[:, None] * delta
+        v_ref += slope[:, None] * delta
+    if np.any(x_ref < 0.0) or np.any(x_ref > stroke):
+        raise ValueError(f"cycle {name}: a blended corner leaves the cylinders' range")
     return Cycle(name, control_dt, x_ref, v_ref, tuple(waypoints))
 
 
@@ -182,7 +197,7 @@ LPM = 1.0 / 60000.0  # [m^3/s] per l/min
 # demand (80 % of 12.5 l/min, the least pump flow the calibration allows) and 4.4 l/min per
 # section (80 % of the smallest Table 2 spool, 5.3 l/min at 1 MPa, seed 004).
 MICRO_TIMING = TimingRule(
-    supply_flow=10.0 * LPM, section_flow=4.4 * LPM, min_duration=1.5, dwell=0.5
+    supply_flow=10.0 * LPM, section_flow=5.5 * LPM, ramp=0.2, min_duration=1.0, settle=0.3
 )
 
 

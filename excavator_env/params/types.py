@@ -16,10 +16,16 @@ ACTUATORS = ("boom", "arm", "bucket")
 
 
 class FluidParams(eqx.Module):
-    """Hydraulic oil at a constant temperature."""
+    """Mineral hydraulic oil of one ISO VG grade, held at a constant temperature in a run.
 
-    density: float  # [kg/m^3]
-    viscosity: float  # [Pa s] dynamic viscosity at the operating temperature
+    Density and viscosity at the temperature come from :mod:`excavator_env.plant.fluid`.
+    """
+
+    temperature: float  # [K] bulk oil temperature
+    nu_40: float  # [m^2/s] kinematic viscosity at 40 C (the ISO VG grade)
+    nu_100: float  # [m^2/s] kinematic viscosity at 100 C
+    density_15: float  # [kg/m^3] density at 15 C
+    expansion: float  # [1/K] volumetric thermal expansion coefficient
     bulk_modulus: float  # [Pa] effective bulk modulus incl. hose and container compliance
     p_tank: float  # [Pa] absolute tank (atmospheric) pressure; gauge pressures are relative to it
     p_vapour: float  # [Pa] absolute vapour pressure, the floor no chamber may go below
@@ -64,8 +70,8 @@ class CylinderParams(eqx.Module):
 
     bore: Array  # [m] piston diameter
     rod: Array  # [m] rod diameter
-    dead_volume_a: Array  # [m^3] cap-side dead volume incl. the lumped work-line hose volume
-    dead_volume_b: Array  # [m^3] rod-side dead volume incl. the lumped work-line hose volume
+    dead_volume_a: Array  # [m^3] cap-side dead volume in the cylinder (ports, cushion)
+    dead_volume_b: Array  # [m^3] rod-side dead volume in the cylinder
     leak_internal: Array  # [m^3/(s Pa)] laminar piston-seal conductance A <-> B
     leak_external: Array  # [m^3/(s Pa)] laminar rod-seal conductance B -> ambient
     end_stiffness: Array  # [N/m] end-stop contact stiffness
@@ -170,7 +176,8 @@ class SpoolValveParams(eqx.Module):
 
     kv_pa: Array  # [m^3/(s sqrt(Pa))] P->A and P->B at full opening
     kv_at: Array  # [m^3/(s sqrt(Pa))] A->T and B->T at full opening
-    deadband: Array  # [-] normalised overlap
+    deadband: Array  # [-] normalised overlap of the meter-in edges P->A, P->B
+    meter_out_lead: Array  # [-] travel by which the A/B->T edges open ahead of the meter-in edges
     leak_conductance: Array  # [m^3/(s Pa)] clearance leakage of a closed edge
     time_constant: Array  # [s] spool lag
     rate: Array  # [1/s] spool rate limit (normalised travel)

@@ -9,6 +9,7 @@ from jax import Array
 from jax import numpy as jnp
 
 from excavator_env.params.types import FluidParams, HoseParams
+from excavator_env.plant.fluid import density, viscosity
 
 _RE_FLOOR = 1e-3  # [-] keeps log(Re) finite at zero flow; lambda*Re is exactly 64 there anyway
 
@@ -25,16 +26,22 @@ def _lambda_times_re(re: Array, roughness: Array) -> Array:
     return 8.0 * jnp.exp(log_bracket / 12.0)
 
 
+def hose_volume(hose: HoseParams) -> Array:
+    """[m^3] oil volume inside each hose of a set."""
+    return jnp.pi / 4.0 * hose.diameter**2 * hose.length
+
+
 def hose_pressure_drop(fluid: FluidParams, hose: HoseParams, q: Array) -> Array:
     """[Pa] pressure drop along a hose for flow ``q`` [m^3/s]; odd in ``q``.
 
     ``dp = (lambda L/d + zeta) rho v|v| / 2`` with ``v = 4q/(pi d^2)``. Written as
     ``(lambda Re) mu L v / (2 d^2) + zeta rho v|v|/2``: the laminar limit is Hagen-Poiseuille.
     """
+    rho, mu = density(fluid), viscosity(fluid)
     area = jnp.pi / 4.0 * hose.diameter**2
     v = q / area
-    re = jnp.abs(v) * hose.diameter * fluid.density / fluid.viscosity
-    friction = _lambda_times_re(re, hose.roughness) * fluid.viscosity * hose.length * v
+    re = jnp.abs(v) * hose.diameter * rho / mu
+    friction = _lambda_times_re(re, hose.roughness) * mu * hose.length * v
     friction = friction / (2.0 * hose.diameter**2)
-    local = hose.zeta * 0.5 * fluid.density * v * jnp.abs(v)
+    local = hose.zeta * 0.5 * rho * v * jnp.abs(v)
     return friction + local

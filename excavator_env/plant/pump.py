@@ -11,6 +11,7 @@ from jax import Array
 from jax import numpy as jnp
 
 from excavator_env.params.types import FluidParams, GearPumpParams
+from excavator_env.plant.fluid import viscosity
 
 
 class PumpOutput(NamedTuple):
@@ -30,9 +31,10 @@ def gear_pump(
     """
     d_rad = pump.displacement / (2.0 * jnp.pi)  # [m^3/rad]
     dp = p_outlet - fluid.p_tank
-    slip_gain = pump.slip_coefficient * d_rad / fluid.viscosity
+    mu = viscosity(fluid)
+    slip_gain = pump.slip_coefficient * d_rad / mu
     flow = d_rad * speed - slip_gain * dp
     torque = d_rad * dp + pump.friction_coefficient * jnp.abs(dp) * d_rad
-    torque = torque + pump.viscous_coefficient * fluid.viscosity * speed * d_rad
+    torque = torque + pump.viscous_coefficient * mu * speed * d_rad
     shaft_power = torque * speed
     return PumpOutput(flow, -slip_gain * jnp.ones_like(flow), shaft_power, shaft_power - dp * flow)

@@ -35,10 +35,18 @@ class EdgeOpenings(NamedTuple):
 
 
 def edge_openings(spools: SpoolValveParams, position: Array) -> EdgeOpenings:
-    """Relative openings of the four edges for normalised spool positions (> 0 extends)."""
-    extend = ramp01((position - spools.deadband) / (1.0 - spools.deadband))
-    retract = ramp01((-position - spools.deadband) / (1.0 - spools.deadband))
-    return EdgeOpenings(pa=extend, pb=retract, at=retract, bt=extend)
+    """Relative openings of the four edges for normalised spool positions (> 0 extends).
+
+    Every edge opens linearly over the same travel; the tank edges start ``meter_out_lead``
+    earlier, as load-holding spools are cut so that the return never throttles the inlet.
+    """
+    span = 1.0 - spools.deadband
+    lead = spools.meter_out_lead
+    extend = ramp01((position - spools.deadband) / span)
+    retract = ramp01((-position - spools.deadband) / span)
+    extend_out = ramp01((position - spools.deadband + lead) / span)
+    retract_out = ramp01((-position - spools.deadband + lead) / span)
+    return EdgeOpenings(pa=extend, pb=retract, at=retract_out, bt=extend_out)
 
 
 def edge_flow(

@@ -5,6 +5,7 @@ import numpy as np
 
 from excavator_env.params import get_machine
 from excavator_env.params.types import HoseParams
+from excavator_env.plant.fluid import density, viscosity
 from excavator_env.plant.hose import hose_pressure_drop
 
 LAMINAR_RTOL = 1e-3  # Churchill reduces to 64/Re exactly at low Re, up to float32
@@ -24,18 +25,18 @@ def test_laminar_limit_is_hagen_poiseuille():
     fluid = get_machine("jcb_micro").fluid
     q = jnp.array([1e-6])  # Re ~ 4
     dp = hose_pressure_drop(fluid, _hose(), q)
-    expected = 128 * fluid.viscosity * 2.0 * q / (np.pi * 0.01**4)
+    expected = 128 * viscosity(fluid) * 2.0 * q / (np.pi * 0.01**4)
     np.testing.assert_allclose(dp, expected, rtol=LAMINAR_RTOL)
 
 
 def test_turbulent_smooth_pipe_matches_blasius():
     fluid = get_machine("jcb_micro").fluid
-    nu = fluid.viscosity / fluid.density
+    nu = viscosity(fluid) / density(fluid)
     v = 1e5 * nu / 0.01
     q = jnp.array([v * np.pi / 4 * 0.01**2])
     dp = hose_pressure_drop(fluid, _hose(), q)
     lam = 0.3164 * 1e5**-0.25
-    np.testing.assert_allclose(dp, lam * 2.0 / 0.01 * fluid.density * v * v / 2, rtol=BLASIUS_RTOL)
+    np.testing.assert_allclose(dp, lam * 2.0 / 0.01 * density(fluid) * v * v / 2, rtol=BLASIUS_RTOL)
 
 
 def test_odd_finite_and_local_losses_add():

@@ -37,50 +37,54 @@ MPA = 1.0e6  # [Pa]
 RPM = 2.0 * np.pi / 60.0  # [rad/s] per r/min
 P_ATM = 1.013e5  # [Pa] absolute tank pressure
 
+WORK_LINE_LENGTHS = (1.5, 2.5, 3.2)  # [m] valve to boom, arm, bucket cylinder [estimate]
+
 # Calibrated vector (experiments/calibrate_jcb_micro.py, target seed 004 Table 5, digging cycle)
-CALIBRATED = {  # best fit found; it misses Table 5 (docs/calibration.md gives the residuals)
-    "drive.speed_nominal": 118.857,  # [rad/s] (1135 r/min, the lower bound set by the cycles)
-    "pav.margin": 1.45682e6,  # [Pa]
-    "pump.viscous_coefficient": 7.66699e5,  # [-]
-    "lines.zeta_scale": 10.0,  # [-] (upper bound)
+CALIBRATED = {
+    "pav.margin": 1.08e06,  # [Pa]
+    "pump.viscous_coefficient": 421307,  # [-]
+    "lines.work_length_scale": 1.98498,  # [-]
+    "spools.meter_out_lead": 0.0989988,  # [-]
+    "fluid.temperature": 309.136,  # [K]
 }
 
 
-def _hoses(
-    diameter: list[float], length: list[float], zeta: list[float], scale: float
-) -> HoseParams:
+def _hoses(diameter: list[float], length: list[float], zeta: list[float]) -> HoseParams:
     return HoseParams(
         diameter=jnp.array(diameter),
         length=jnp.array(length),
         roughness=jnp.full(len(diameter), 1.0e-4),  # [-] smooth rubber bore [estimate: ISO hose]
-        zeta=scale * jnp.array(zeta),
+        zeta=jnp.array(zeta),
     )
 
 
 def parameters(calibrated: dict[str, float] | None = None) -> MachineParams:
     """Parameter set of the JCB micro excavator; ``calibrated`` overrides the fitted vector."""
     cal = {**CALIBRATED, **(calibrated or {})}
-    zeta_scale = cal["lines.zeta_scale"]
 
     fluid = FluidParams(
-        density=870.0,  # [kg/m^3] VG 46 mineral oil [V: Hopsan hose default; physics.md 3.3]
-        viscosity=0.026,  # [Pa s] VG 46 at 50 C [D: physics.md 3.3]
+        temperature=cal["fluid.temperature"],  # [K] [calibrated] seed 004 gives no oil temperature
+        nu_40=46.0e-6,  # [m^2/s] ISO VG 46 [V: physics.md 3.3]
+        nu_100=6.8e-6,  # [m^2/s] VG 46 with VI ~ 100 [V: physics.md 3.3]
+        density_15=875.0,  # [kg/m^3] [estimate] VG 46 mineral oils list 0.87-0.88 g/ml at 15 C
+        expansion=7.0e-4,  # [1/K] [estimate] mineral oil, 6.5-7.5e-4 1/K
         # [estimate] rubber hoses on the front: physics.md 3.3 gives 0.5-1.0 GPa for such lines
         bulk_modulus=0.8e9,  # [Pa]
         p_tank=P_ATM,  # [Pa]
         p_vapour=1.0e3,  # [Pa] [estimate] mineral oil at 50 C is far below 1 kPa
     )
 
-    # Work-line hoses [estimate]: 8 mm bore (1/4-5/16 in hoses of a micro excavator, total hose
-    # mass 1.7 kg in seed 004 Table 4), lengths from the valve on the upper frame along the front.
-    work_d = [8.0e-3, 8.0e-3, 8.0e-3]  # [m]
-    work_len = [1.5, 2.5, 3.2]  # [m] boom, arm, bucket
+    # Work-line hoses [estimate]: 1/4 in bore (the smallest hydraulic hose, what a sub-1 t front
+    # carries; total hose mass 1.7 kg in seed 004 Table 4); lengths from the valve along the front
+    # times a [calibrated] scale.
+    work_d = [6.35e-3] * 3  # [m]
+    work_len = list(cal["lines.work_length_scale"] * np.array(WORK_LINE_LENGTHS))  # [m]
     work_zeta = [2.0, 2.5, 3.0]  # [-] fittings and bends [K: 0.2-1.5 each, physics.md 6.1]
     lines = LineParams(
-        pump_line=_hoses([9.5e-3], [1.0], [2.0], zeta_scale),  # [estimate] 3/8 in pump hose
-        work_lines_a=_hoses(work_d, work_len, work_zeta, zeta_scale),
-        work_lines_b=_hoses(work_d, work_len, work_zeta, zeta_scale),
-        return_line=_hoses([12.7e-3], [1.5], [2.0], zeta_scale),  # [estimate] 1/2 in return
+        pump_line=_hoses([9.5e-3], [1.0], [2.0]),  # [estimate] 3/8 in pump hose
+        work_lines_a=_hoses(work_d, work_len, work_zeta),
+        work_lines_b=_hoses(work_d, work_len, work_zeta),
+        return_line=_hoses([12.7e-3], [1.5], [2.0]),  # [estimate] 1/2 in return
         # [estimate] return filter: 0.3 bar at 24 l/min, a clean 10 um return filter element
         filter_resistance=0.3e5 / (24.0 * LPM),  # [Pa s/m^3]
         # [estimate] pump outlet, junction block and PVP gallery: pump hose volume + 0.05 l
@@ -90,14 +94,13 @@ def parameters(calibrated: dict[str, float] | None = None) -> MachineParams:
     bore = np.array([0.050, 0.045, 0.040])  # [m] [estimate: <1 t micro class, below 1-2 t 50-70 mm]
     rod = np.array([0.030, 0.025, 0.025])  # [m] [estimate: same]
     end_clearance = 0.015  # [m] [estimate] dead length at each end (cushion, ports)
-    hose_volume = np.pi / 4 * np.array(work_d) ** 2 * np.array(work_len)
     area_a = np.pi / 4 * bore**2
     area_b = np.pi / 4 * (bore**2 - rod**2)
     cylinders = CylinderParams(
         bore=jnp.array(bore),
         rod=jnp.array(rod),
-        dead_volume_a=jnp.array(area_a * end_clearance + hose_volume),  # [m^3] hose lumped in
-        dead_volume_b=jnp.array(area_b * end_clearance + hose_volume),  # [m^3]
+        dead_volume_a=jnp.array(area_a * end_clearance),  # [m^3] hoses are added by the circuit
+        dead_volume_b=jnp.array(area_b * end_clearance),  # [m^3]
         # [estimate] piston seal ~0.1 cm^3/min at 10 MPa (elastomer seals, near leak-free)
         leak_internal=jnp.full(3, 0.1e-6 / 60.0 / 10.0e6),  # [m^3/(s Pa)]
         # [estimate] rod seal weeps ~0.01 cm^3/min at 10 MPa
@@ -152,6 +155,7 @@ def parameters(calibrated: dict[str, float] | None = None) -> MachineParams:
         kv_pa=kv_from_nominal(jnp.array([5.6, 5.3, 5.4]) * LPM, 1.0 * MPA),  # [S:004 T2]
         kv_at=kv_from_nominal(jnp.array([6.1, 6.2, 6.1]) * LPM, 1.0 * MPA),  # [S:004 T2]
         deadband=jnp.full(3, 0.12),  # [-] [estimate] PVG 32 spool overlap ~0.8 of 7 mm travel
+        meter_out_lead=jnp.full(3, cal["spools.meter_out_lead"]),  # [-] [calibrated]
         # [estimate] neutral leakage A/B->T ~20 cm^3/min at 10 MPa (PVG 32 class catalogue figure)
         leak_conductance=jnp.full(3, 20.0e-6 / 60.0 / 10.0e6),  # [m^3/(s Pa)]
         # [estimate] PVED-CC: ~0.1-0.15 s neutral-to-full; Bak & Hansen's lag is only indicative
@@ -189,7 +193,9 @@ def parameters(calibrated: dict[str, float] | None = None) -> MachineParams:
         viscous_coefficient=cal["pump.viscous_coefficient"],  # [-] [calibrated]
     )
     drive = DriveParams(
-        speed_nominal=cal["drive.speed_nominal"],  # [rad/s] [calibrated] seed gives no speed
+        # [estimate] seed 004 gives no speed: the slowest at which the cycles' 10 l/min peak demand
+        # is 80 % of the pumps' flow at the relief setting (12.5 l/min after slip)
+        speed_nominal=1135.0 * RPM,  # [rad/s]
         speed_min=1000.0 * RPM,  # [rad/s] [estimate] lower end for a commanded speed
         speed_max=3000.0 * RPM,  # [rad/s] [estimate] 10 kW motor; PGP511 allows more
         speed_rate=2000.0 * RPM,  # [rad/s^2] [estimate] ramp of a PMSM drive on a battery
