@@ -32,9 +32,9 @@ class Ledger(NamedTuple):
     compensation: dict[str, Array]
 
 
-def ledger_init(dtype: jnp.dtype = jnp.float32) -> Ledger:
-    """An empty ledger."""
-    zeros = {key: jnp.zeros((), dtype) for key in LEDGER_KEYS}
+def ledger_init(dtype: jnp.dtype | None = None) -> Ledger:
+    """An empty ledger, in the default float type (float64 under ``jax.enable_x64``)."""
+    zeros = {key: jnp.zeros((), dtype or jnp.result_type(float)) for key in LEDGER_KEYS}
     return Ledger(zeros, dict(zeros))
 
 

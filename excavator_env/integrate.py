@@ -8,12 +8,17 @@ import math
 from collections.abc import Callable
 from typing import Any
 
+import diffrax
 import jax
 from jax import Array
+from jax import numpy as jnp
 
-from excavator_env.energy import Ledger, ledger_add, ledger_init, with_residual
+from excavator_env.energy import LOSS_KEYS, Ledger, ledger_add, ledger_init, with_residual
 
 SUBSTEP_RTOL = 1e-9  # relative tolerance on control_dt / sim_dt being an integer
+REFERENCE_RTOL = 1e-7  # [-] reference solve: relative error per step, far below the 1 % tests
+REFERENCE_ATOL = 1e-9  # [state units] absolute floor; bristle states are ~1e-4 m
+REFERENCE_MAX_STEPS = 100_000  # per control interval; an end-stop impact needs a few thousand
 
 
 def n_substeps(control_dt: float, sim_dt: float) -> int:
@@ -44,3 +49,45 @@ def hold_substeps(
 
     (state, interval), _ = jax.lax.scan(body, (state, ledger_init()), None, length=n)
     return state, interval.total, interval
+
+
+def reference_interval(
+    circuit: Any, params: Any, state: Any, command: Any, control_dt: float
+) -> tuple[Any, dict[str, Array]]:
+    """Integrate ``circuit.rhs`` over one control interval with the command held, adaptively.
+
+    An L-stable implicit Runge-Kutta method (Kvaerno5, diffrax) with error control on the state
+    and on the integrated loss powers; run it in float64 (``jax.enable_x64``). Returns the state
+    at the end of the interval and the interval's energies [J] with every ledger key.
+    """
+    power_keys = ("input", *LOSS_KEYS)
+
+    def vector_field(t: Array, y: tuple, args: None) -> tuple:
+        derivative, powers = circuit.rhs(params, y[0], command)
+        zero = jnp.zeros_like(powers["input"])
+        rates = {key: powers.get(key, zero) for key in power_keys}
+        return derivative, rates, powers["tip_power"]
+
+    zero = jnp.zeros((), jnp.result_type(float))
+    y0 = (state, dict.fromkeys(power_keys, zero), zero)
+    solution = diffrax.diffeqsolve(
+        diffrax.ODETerm(vector_field),
+        diffrax.Kvaerno5(),
+        t0=0.0,
+        t1=control_dt,
+        dt0=None,
+        y0=y0,
+        stepsize_controller=diffrax.PIDController(rtol=REFERENCE_RTOL, atol=REFERENCE_ATOL),
+        saveat=diffrax.SaveAt(t1=True),
+        max_steps=REFERENCE_MAX_STEPS,
+    )
+    new_state, losses, tip_work = jax.tree.map(lambda leaf: leaf[-1], solution.ys)
+    energies = dict(losses)
+    mechanical = circuit.mechanical_energy(params, new_state) - circuit.mechanical_energy(
+        params, state
+    )
+    energies["actuator_work"] = mechanical - tip_work
+    energies["fluid_stored"] = circuit.stored_energy(params, new_state) - circuit.stored_energy(
+        params, state
+    )
+    return new_state, with_residual(energies)

@@ -4,16 +4,49 @@ One jitted ``lax.scan`` over control intervals, each an inner scan of substeps; 
 argument, so ``jax.vmap`` over machine params gives a batch of machines in one compiled run.
 """
 
+from collections.abc import Callable
 from functools import partial
 from types import ModuleType
 
 import jax
 from jax import Array
+from jax import numpy as jnp
 
 from controllers import operator
 from excavator_env.energy import ledger_add, ledger_init
-from excavator_env.integrate import hold_substeps
+from excavator_env.integrate import hold_substeps, reference_interval
 from excavator_env.params.types import MachineParams
+
+
+def _rollout(
+    circuit: ModuleType,
+    machine: MachineParams,
+    operator_params: operator.OperatorParams,
+    x_ref: Array,
+    v_ref: Array,
+    theta0: Array,
+    speed: Array,
+    control_dt: float,
+    advance: Callable,
+) -> tuple[object, dict[str, Array], dict[str, Array]]:
+    """The closed loop; ``advance(plant, command)`` integrates one control interval."""
+    state0 = circuit.initial_state(machine, theta0)
+
+    def interval(carry, ref):
+        plant, op_state, led = carry
+        x_target, v_target = ref
+        stroke = circuit.outputs(machine, plant)["x"]
+        spool, op_state = operator.update(
+            operator_params, op_state, stroke, x_target, v_target, control_dt
+        )
+        command = circuit.Command(spool=spool, speed=speed)
+        plant, energies = advance(plant, command)
+        record = {**circuit.outputs(machine, plant), "spool_cmd": spool, "ledger_step": energies}
+        return (plant, op_state, ledger_add(led, energies)), record
+
+    carry0 = (state0, operator.init(operator_params), ledger_init())
+    (final, _, led), series = jax.lax.scan(interval, carry0, (x_ref, v_ref))
+    return final, led.total, series
 
 
 @partial(jax.jit, static_argnames=("circuit", "control_dt", "n_sub"))
@@ -34,20 +67,74 @@ def simulate_cycle(
     have a leading ``n_steps`` axis (``ledger_step`` holds each interval's energies [J]).
     """
     sim_dt = control_dt / n_sub
-    state0 = circuit.initial_state(machine, theta0)
 
-    def interval(carry, ref):
-        plant, op_state, led = carry
-        x_target, v_target = ref
-        stroke = circuit.outputs(machine, plant)["x"]
-        spool, op_state = operator.update(
-            operator_params, op_state, stroke, x_target, v_target, control_dt
-        )
-        command = circuit.Command(spool=spool, speed=speed)
+    def advance(plant, command):
         plant, energies, _ = hold_substeps(circuit.step, machine, plant, command, sim_dt, n_sub)
-        record = {**circuit.outputs(machine, plant), "spool_cmd": spool, "ledger_step": energies}
-        return (plant, op_state, ledger_add(led, energies)), record
+        return plant, energies
 
-    carry0 = (state0, operator.init(operator_params), ledger_init())
-    (final, _, led), series = jax.lax.scan(interval, carry0, (x_ref, v_ref))
+    return _rollout(
+        circuit, machine, operator_params, x_ref, v_ref, theta0, speed, control_dt, advance
+    )
+
+
+@partial(jax.jit, static_argnames=("circuit", "control_dt"))
+def reference_cycle(
+    circuit: ModuleType,
+    machine: MachineParams,
+    operator_params: operator.OperatorParams,
+    x_ref: Array,
+    v_ref: Array,
+    theta0: Array,
+    speed: Array,
+    control_dt: float,
+) -> tuple[object, dict[str, Array], dict[str, Array]]:
+    """:func:`simulate_cycle` with every control interval solved adaptively (DESIGN.md 3).
+
+    The operator is sampled at the same instants and its command held over each interval, as
+    in the environment. Call it under ``jax.enable_x64(True)`` with float64 inputs
+    (:func:`as_float64`) for the float64 reference.
+    """
+
+    def advance(plant, command):
+        return reference_interval(circuit, machine, plant, command, control_dt)
+
+    return _rollout(
+        circuit, machine, operator_params, x_ref, v_ref, theta0, speed, control_dt, advance
+    )
+
+
+def as_float64(tree: object) -> object:
+    """Every floating-point leaf of a pytree cast to float64 (under ``jax.enable_x64``)."""
+
+    def cast(leaf):
+        if isinstance(leaf, float) or jnp.issubdtype(jnp.result_type(leaf), jnp.floating):
+            return jnp.asarray(leaf, jnp.float64)
+        return leaf
+
+    return jax.tree.map(cast, tree)
+
+
+@partial(jax.jit, static_argnames=("circuit", "sim_dt", "n_sub"))
+def simulate_open_loop(
+    circuit: ModuleType,
+    machine: MachineParams,
+    state0: object,
+    commands: object,
+    sim_dt: float,
+    n_sub: int,
+) -> tuple[object, dict[str, Array], dict[str, Array]]:
+    """Hold each command of ``commands`` (a ``circuit.Command`` with a leading ``n_steps`` axis)
+    for ``n_sub`` plant steps of ``sim_dt`` from ``state0``.
+
+    Returns the final state, the ledger [J] and a timeseries of the outputs with the plant state
+    under ``"state"``, every entry with a leading ``n_steps`` axis.
+    """
+
+    def interval(carry, command):
+        plant, led = carry
+        plant, energies, _ = hold_substeps(circuit.step, machine, plant, command, sim_dt, n_sub)
+        record = {**circuit.outputs(machine, plant), "state": plant}
+        return (plant, ledger_add(led, energies)), record
+
+    (final, led), series = jax.lax.scan(interval, (state0, ledger_init()), commands)
     return final, led.total, series

@@ -12,6 +12,16 @@ CONVERGENCE_REL = 0.01  # DESIGN.md section 3: 1 % of max(|E_k|, floor)
 CONVERGENCE_FLOOR = 0.01  # DESIGN.md section 3: the floor is 1 % of input
 TRACKING_RMS = 0.03  # DESIGN.md section 5: RMS <= 3 % of stroke
 TRACKING_MAX = 0.10  # DESIGN.md section 5: max <= 10 % of stroke
+TABLE5_INPUT = 28936.0  # [J] seed 004 Table 5, total input of the digging cycle
+TABLE5_SHARES = {
+    "pump": 0.3221,
+    "pav": 0.2022,
+    "valves": 0.3782,
+    "hoses": 0.0898,
+    "actuators": 0.0239,
+}
+TABLE5_SHARE_TOL = 0.03  # issue 2 acceptance: every share within 3 percentage points
+TABLE5_INPUT_RTOL = 0.10  # issue 2 acceptance: total input within 10 %
 
 
 @pytest.mark.parametrize("name", CYCLES)
@@ -52,3 +62,11 @@ def test_free_space_cycle_returns_net_work_near_zero(cycle_runs):
     """Seed 004 Table 5: the front returns to its start pose, net actuator work ~ 0."""
     _, ledger, _ = cycle_runs[("jcmas_digging", DEFAULT_SUBSTEPS)]
     assert abs(ledger["actuator_work"]) < 0.01 * ledger["input"]
+
+
+def test_digging_matches_seed_004_table_5(cycle_runs):
+    """The calibration target (experiments/calibrate_jcb_micro.py); levelling is never fitted."""
+    _, ledger, _ = cycle_runs[("jcmas_digging", DEFAULT_SUBSTEPS)]
+    assert ledger["input"] == pytest.approx(TABLE5_INPUT, rel=TABLE5_INPUT_RTOL)
+    for key, share in TABLE5_SHARES.items():
+        assert ledger[key] / ledger["input"] == pytest.approx(share, abs=TABLE5_SHARE_TOL), key

@@ -1,0 +1,51 @@
+"""The fixed-step plant against an adaptive stiff solve of the same right-hand side (DESIGN.md 3).
+
+The reference integrates ``open_centre.rhs`` with Kvaerno5 under error control in float64, the
+operator sampled at the same instants and its command held over each control interval.
+"""
+
+import jax
+import jax.numpy as jnp
+import pytest
+
+from controllers import operator
+from excavator_env.circuits import open_centre
+from excavator_env.cycles import get_cycle
+from excavator_env.cycles.jcmas import inverse_kinematics
+from excavator_env.energy import LEDGER_KEYS
+from excavator_env.rollout import as_float64, reference_cycle
+from tests.conftest import CONTROL_DT, DEFAULT_SUBSTEPS
+
+CYCLES = ("jcmas_digging", "jcmas_levelling")
+AGREEMENT_REL = 0.01  # DESIGN.md section 3: 1 % of max(|E_k|, floor), as for convergence
+AGREEMENT_FLOOR = 0.01  # DESIGN.md section 3: the floor is 1 % of input
+REFERENCE_CLOSURE = 0.005  # |residual| / input, as for the fixed-step ledger
+
+
+@pytest.fixture(scope="module")
+def reference_runs(machine):
+    runs = {}
+    with jax.enable_x64(True):
+        params = as_float64(machine)
+        gains = as_float64(operator.default_params(machine))
+        for name in CYCLES:
+            cycle = get_cycle(name, machine, CONTROL_DT)
+            theta0 = jnp.asarray(inverse_kinematics(machine.linkage, cycle.waypoints[0]))
+            args = as_float64((jnp.asarray(cycle.x_ref), jnp.asarray(cycle.v_ref), theta0))
+            _, ledger, _ = reference_cycle(
+                open_centre, params, gains, *args, params.drive.speed_nominal, CONTROL_DT
+            )
+            runs[name] = {k: float(v) for k, v in ledger.items()}
+    return runs
+
+
+@pytest.mark.parametrize("name", CYCLES)
+def test_fixed_step_agrees_with_the_adaptive_reference(cycle_runs, reference_runs, name):
+    _, fixed, _ = cycle_runs[(name, DEFAULT_SUBSTEPS)]
+    reference = reference_runs[name]
+    assert abs(reference["residual"]) < REFERENCE_CLOSURE * reference["input"]
+    for key in LEDGER_KEYS:
+        if key == "residual":
+            continue
+        bound = AGREEMENT_REL * max(abs(reference[key]), AGREEMENT_FLOOR * reference["input"])
+        assert abs(fixed[key] - reference[key]) < bound, (key, fixed[key], reference[key])
