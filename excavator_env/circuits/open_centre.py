@@ -22,7 +22,7 @@ from jax import numpy as jnp
 from excavator_env.params.types import MachineParams
 from excavator_env.plant import cylinder, linkage, valves
 from excavator_env.plant.fluid import capacitance, compression_energy
-from excavator_env.plant.hose import hose_pressure_drop, hose_volume
+from excavator_env.plant.hose import hose_capacitance, hose_pressure_drop
 from excavator_env.plant.orifice import orifice_flow
 from excavator_env.plant.pump import gear_pump
 
@@ -186,21 +186,25 @@ def _mechanical_energy(params: MachineParams, theta: Array, omega: Array) -> Arr
     return linkage.potential_energy(lk, theta) + linkage.kinetic_energy(lk, theta, omega)
 
 
-def _chamber_volumes(params: MachineParams, x: Array) -> tuple[Array, Array]:
-    """[m^3] oil volumes on either side of each piston, work-line hoses lumped in (DESIGN.md 3)."""
-    lines = params.lines
+def _capacitances(params: MachineParams, x: Array) -> tuple[Array, Array, Array]:
+    """[m^3/Pa] of both chambers of each cylinder and of the pump gallery, each with its hoses
+    lumped in (DESIGN.md 3: a hose node of its own would have a ~0.06 ms time constant)."""
+    fl, lines = params.fluid, params.lines
     v_a, v_b = cylinder.chamber_volumes(params.cylinders, x, params.linkage.cylinder_stroke)
-    return v_a + hose_volume(lines.work_lines_a), v_b + hose_volume(lines.work_lines_b)
+    c_a = capacitance(fl, v_a) + hose_capacitance(fl, lines.work_lines_a)
+    c_b = capacitance(fl, v_b) + hose_capacitance(fl, lines.work_lines_b)
+    c_sys = capacitance(fl, lines.pump_gallery_volume) + hose_capacitance(fl, lines.pump_line)[0]
+    return c_a, c_b, c_sys
 
 
 def _stored_energy(params: MachineParams, state: PlantState) -> Array:
-    """[J] compression energy in gallery and chambers."""
+    """[J] elastic energy of oil and hose walls in gallery and chambers."""
     fl = params.fluid
-    v_a, v_b = _chamber_volumes(params, linkage.strokes(params.linkage, state.theta))
+    c_a, c_b, c_sys = _capacitances(params, linkage.strokes(params.linkage, state.theta))
     return (
-        compression_energy(fl, params.lines.pump_gallery_volume, state.p_sys)
-        + jnp.sum(compression_energy(fl, v_a, state.p_a))
-        + jnp.sum(compression_energy(fl, v_b, state.p_b))
+        compression_energy(fl, c_sys, state.p_sys)
+        + jnp.sum(compression_energy(fl, c_a, state.p_a))
+        + jnp.sum(compression_energy(fl, c_b, state.p_b))
     )
 
 
@@ -292,9 +296,7 @@ def step(
 
     # valves + hoses + chambers: one linearly-implicit step of all pressures and the PAV
     f = _flows(params, state.p_sys, state.p_a, state.p_b, state.pav, spool, speed, v)
-    vol_a, vol_b = _chamber_volumes(params, x)
-    c_a, c_b = capacitance(fl, vol_a) / dt, capacitance(fl, vol_b) / dt
-    c_sys = capacitance(fl, params.lines.pump_gallery_volume) / dt
+    c_a, c_b, c_sys = (c / dt for c in _capacitances(params, x))
     target, target_slope = valves.pav_target(pav_p, state.p_sys, f.p_ls)
     solve = partial(_solve_pressures, params, state, v, c_a, c_b, c_sys, target, target_slope, dt)
     d_sys, d_a, d_b, dy = solve(f)
@@ -371,7 +373,7 @@ def rhs(params: MachineParams, state: PlantState, command: Command) -> tuple[Pla
     stroke = lk.cylinder_stroke
     f = _flows(params, state.p_sys, state.p_a, state.p_b, state.pav, state.spool, state.speed, v)
     f_sys, f_a, f_b, leak_loss = _net_inflows(params, f, state.p_a, state.p_b, v)
-    vol_a, vol_b = _chamber_volumes(params, x)
+    c_a, c_b, c_sys = _capacitances(params, x)
     target, _ = valves.pav_target(params.pav, state.p_sys, f.p_ls)
     fr = cyl.friction
     z_dot = v - cylinder.lugre_rate(fr, v) * state.z
@@ -383,9 +385,9 @@ def rhs(params: MachineParams, state: PlantState, command: Command) -> tuple[Pla
     derivative = PlantState(
         theta=state.omega,
         omega=d_omega,
-        p_a=f_a / capacitance(fl, vol_a),
-        p_b=f_b / capacitance(fl, vol_b),
-        p_sys=f_sys / capacitance(fl, params.lines.pump_gallery_volume),
+        p_a=f_a / c_a,
+        p_b=f_b / c_b,
+        p_sys=f_sys / c_sys,
         spool=_lag(
             jnp.clip(command.spool, -1.0, 1.0),
             state.spool,

@@ -26,7 +26,7 @@ class FluidParams(eqx.Module):
     nu_100: float  # [m^2/s] kinematic viscosity at 100 C
     density_15: float  # [kg/m^3] density at 15 C
     expansion: float  # [1/K] volumetric thermal expansion coefficient
-    bulk_modulus: float  # [Pa] effective bulk modulus incl. hose and container compliance
+    bulk_modulus: float  # [Pa] oil's bulk modulus in rigid containers (hoses add their walls)
     p_tank: float  # [Pa] absolute tank (atmospheric) pressure; gauge pressures are relative to it
     p_vapour: float  # [Pa] absolute vapour pressure, the floor no chamber may go below
 
@@ -47,6 +47,7 @@ class HoseParams(eqx.Module):
     length: Array  # [m]
     roughness: Array  # [-] relative roughness eps/d
     zeta: Array  # [-] sum of local loss coefficients (bends, fittings)
+    wall_modulus: Array  # [Pa] the wall's share of compliance: 1/beta = 1/beta_oil + 1/wall
 
     @property
     def volume(self) -> Array:
@@ -200,7 +201,7 @@ class LineParams(eqx.Module):
     work_lines_b: HoseParams  # shape (3,)
     return_line: HoseParams  # shape (1,)
     filter_resistance: float  # [Pa s/m^3] return filter, laminar
-    pump_gallery_volume: float  # [m^3] pump outlet, junction block and valve inlet gallery
+    pump_gallery_volume: float  # [m^3] pump outlet, junction block and valve inlet, pump hose aside
 
 
 class MachineParams(eqx.Module):

@@ -34,14 +34,15 @@ def viscosity(fluid: FluidParams) -> Array:
 
 
 def capacitance(fluid: FluidParams, volume: Array) -> Array:
-    """[m^3/Pa] hydraulic capacitance ``V / beta_e`` of a control volume.
+    """[m^3/Pa] hydraulic capacitance ``V / beta`` of oil in a rigid control volume.
 
-    Pressure build-up, seeds 000/001 eq. 1 in volumetric form: ``dp/dt = beta/V (sum q - dV/dt)``.
+    Pressure build-up, seeds 000/001 eq. 1 in volumetric form: ``dp/dt = beta/V (sum q - dV/dt)``;
+    compliant walls add their own capacitance in parallel (:func:`hose.hose_capacitance`).
     """
     return volume / fluid.bulk_modulus
 
 
-def compression_energy(fluid: FluidParams, volume: Array, p_abs: Array) -> Array:
-    """[J] elastic energy stored in compressed oil, ``V p_g^2 / (2 beta)`` (p_g gauge pressure)."""
+def compression_energy(fluid: FluidParams, capacity: Array, p_abs: Array) -> Array:
+    """[J] elastic energy ``C p_g^2 / 2`` of a node of capacitance ``C`` [m^3/Pa] (p_g gauge)."""
     p_gauge = p_abs - fluid.p_tank
-    return 0.5 * volume * p_gauge * p_gauge / fluid.bulk_modulus
+    return 0.5 * capacity * p_gauge * p_gauge

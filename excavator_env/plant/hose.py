@@ -31,6 +31,14 @@ def hose_volume(hose: HoseParams) -> Array:
     return jnp.pi / 4.0 * hose.diameter**2 * hose.length
 
 
+def hose_capacitance(fluid: FluidParams, hose: HoseParams) -> Array:
+    """[m^3/Pa] capacitance of the oil in each hose, the wall's compliance in series with the oil's.
+
+    ``1/beta_e = 1/beta_oil + 1/beta_wall`` (physics.md section 3.3, series compliance).
+    """
+    return hose_volume(hose) * (1.0 / fluid.bulk_modulus + 1.0 / hose.wall_modulus)
+
+
 def hose_pressure_drop(fluid: FluidParams, hose: HoseParams, q: Array) -> Array:
     """[Pa] pressure drop along a hose for flow ``q`` [m^3/s]; odd in ``q``.
 

@@ -18,6 +18,7 @@ def _hose(zeta=0.0, roughness=1e-6):
         length=jnp.array([2.0]),
         roughness=jnp.array([roughness]),
         zeta=jnp.array([zeta]),
+        wall_modulus=jnp.array([1.0e9]),
     )
 
 

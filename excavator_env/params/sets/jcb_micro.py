@@ -42,10 +42,10 @@ WORK_LINE_LENGTHS = (1.5, 2.5, 3.2)  # [m] valve to boom, arm, bucket cylinder [
 # Calibrated vector (experiments/calibrate_jcb_micro.py, target seed 004 Table 5, digging cycle)
 CALIBRATED = {
     "pav.margin": 1.08e06,  # [Pa]
-    "pump.viscous_coefficient": 421307,  # [-]
+    "pump.viscous_coefficient": 419744,  # [-]
     "lines.work_length_scale": 1.98498,  # [-]
     "spools.meter_out_lead": 0.0989988,  # [-]
-    "fluid.temperature": 309.136,  # [K]
+    "fluid.temperature": 309.057,  # [K]
 }
 
 
@@ -55,6 +55,8 @@ def _hoses(diameter: list[float], length: list[float], zeta: list[float]) -> Hos
         length=jnp.array(length),
         roughness=jnp.full(len(diameter), 1.0e-4),  # [-] smooth rubber bore [estimate: ISO hose]
         zeta=jnp.array(zeta),
+        # [estimate] 1-wire-braid hose, ~1 % volume growth per 10 MPa
+        wall_modulus=jnp.full(len(diameter), 1.0e9),
     )
 
 
@@ -68,8 +70,9 @@ def parameters(calibrated: dict[str, float] | None = None) -> MachineParams:
         nu_100=6.8e-6,  # [m^2/s] VG 46 with VI ~ 100 [V: physics.md 3.3]
         density_15=875.0,  # [kg/m^3] [estimate] VG 46 mineral oils list 0.87-0.88 g/ml at 15 C
         expansion=7.0e-4,  # [1/K] [estimate] mineral oil, 6.5-7.5e-4 1/K
-        # [estimate] rubber hoses on the front: physics.md 3.3 gives 0.5-1.0 GPa for such lines
-        bulk_modulus=0.8e9,  # [Pa]
+        # [estimate] seed 000's 1.7 GPa mineral oil with a trace of entrained air; hose walls add
+        # their compliance (HoseParams.wall_modulus), so lines come out at 0.5-1 GPa (physics 3.3)
+        bulk_modulus=1.5e9,  # [Pa]
         p_tank=P_ATM,  # [Pa]
         p_vapour=1.0e3,  # [Pa] [estimate] mineral oil at 50 C is far below 1 kPa
     )
@@ -87,8 +90,8 @@ def parameters(calibrated: dict[str, float] | None = None) -> MachineParams:
         return_line=_hoses([12.7e-3], [1.5], [2.0]),  # [estimate] 1/2 in return
         # [estimate] return filter: 0.3 bar at 24 l/min, a clean 10 um return filter element
         filter_resistance=0.3e5 / (24.0 * LPM),  # [Pa s/m^3]
-        # [estimate] pump outlet, junction block and PVP gallery: pump hose volume + 0.05 l
-        pump_gallery_volume=float(np.pi / 4 * 9.5e-3**2 * 1.0 + 0.05e-3),  # [m^3]
+        # [estimate] pump outlet, junction block and PVP gallery, 0.05 l (the pump hose apart)
+        pump_gallery_volume=0.05e-3,  # [m^3]
     )
 
     bore = np.array([0.050, 0.045, 0.040])  # [m] [estimate: <1 t micro class, below 1-2 t 50-70 mm]
