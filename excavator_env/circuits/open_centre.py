@@ -19,6 +19,7 @@ import equinox as eqx
 from jax import Array
 from jax import numpy as jnp
 
+from excavator_env.circuits.common import lag_rate, lag_step
 from excavator_env.params.types import MachineParams
 from excavator_env.plant import cylinder, linkage, valves
 from excavator_env.plant.fluid import capacitance, compression_energy
@@ -170,17 +171,6 @@ def _hydraulic_powers(
     }
 
 
-def _lag(target: Array, value: Array, time_constant: Array, rate: Array) -> Array:
-    """Continuous rate-limited first-order lag ``clip((target - value) / tau, -rate, rate)``."""
-    return jnp.clip((target - value) / time_constant, -rate, rate)
-
-
-def _lag_step(target: Array, value: Array, time_constant: Array, rate: Array, dt: float) -> Array:
-    """Exact exponential lag over ``dt``, then the rate limit."""
-    delta = (target - value) * -jnp.expm1(-dt / time_constant)
-    return value + jnp.clip(delta, -rate * dt, rate * dt)
-
-
 def _mechanical_energy(params: MachineParams, theta: Array, omega: Array) -> Array:
     lk = params.linkage
     return linkage.potential_energy(lk, theta) + linkage.kinetic_energy(lk, theta, omega)
@@ -283,10 +273,10 @@ def step(
     stroke = lk.cylinder_stroke
 
     # pump drive and spools: rate-limited lags, exact over the step
-    speed = _lag_step(
+    speed = lag_step(
         command.speed, state.speed, params.drive.speed_time_constant, params.drive.speed_rate, dt
     )
-    spool = _lag_step(
+    spool = lag_step(
         jnp.clip(command.spool, -1.0, 1.0),
         state.spool,
         params.spools.time_constant,
@@ -388,15 +378,15 @@ def rhs(params: MachineParams, state: PlantState, command: Command) -> tuple[Pla
         p_a=f_a / c_a,
         p_b=f_b / c_b,
         p_sys=f_sys / c_sys,
-        spool=_lag(
+        spool=lag_rate(
             jnp.clip(command.spool, -1.0, 1.0),
             state.spool,
             params.spools.time_constant,
             params.spools.rate,
         ),
-        pav=_lag(target, state.pav, params.pav.time_constant, params.pav.rate),
+        pav=lag_rate(target, state.pav, params.pav.time_constant, params.pav.rate),
         z=z_dot,
-        speed=_lag(
+        speed=lag_rate(
             command.speed, state.speed, params.drive.speed_time_constant, params.drive.speed_rate
         ),
     )

@@ -218,3 +218,105 @@ class MachineParams(eqx.Module):
     spools: SpoolValveParams
     makeup: MakeupParams
     lines: LineParams
+
+
+class KarnoppParams(eqx.Module):
+    """Swash-plate bearing friction, Karnopp stick-slip (seed 003 eq. 11, Table 1)."""
+
+    viscous: float  # [N m s/rad] C
+    coulomb: float  # [N m] T_c
+    static: float  # [N m] T_Smax, break-away
+    stribeck: float  # [s/rad] C_v, decay of the break-away excess with swash rate
+    stick_rate: float  # [rad/s] |d alpha/dt| below which the plate may stick
+
+
+class SwashPumpParams(eqx.Module):
+    """Variable axial piston pump, grey box (seeds 000, 002, 003): swash plate and control piston.
+
+    Losses of the rotating group follow ``GearPumpParams``' McCandlish-Dorey form on the full
+    displacement (``hydraulics``), so standby losses stay at zero stroke.
+    """
+
+    hydraulics: GearPumpParams  # displacement = maximum displacement [m^3/rev], loss coefficients
+    alpha_max: float  # [rad] swash angle at full displacement
+    inertia: float  # [kg m^2] swash plate, slippers and hold-down, about the swash axis
+    friction: KarnoppParams
+    n_pistons: float  # [-]
+    piston_area: float  # [m^2]
+    pitch_radius: float  # [m] R, piston pitch circle radius
+    pivot_offset: float  # [m] e, swash rotation axis offset (seed 003 eq. 1)
+    swash_offset: float  # [m] a, geometric offset (seed 003 eq. 1)
+    spring_torque_full: float  # [N m] return spring torque at full displacement (strokes)
+    spring_torque_zero: float  # [N m] return spring torque at zero displacement
+    actuator_area: float  # [m^2] control (destroke) piston
+    actuator_arm: float  # [m] its lever about the swash axis
+    control_kv: float  # [m^3/(s sqrt(Pa))] regulator edges at full opening (control flow)
+    underlap: float  # [-] regulator spool underlap, normalised travel
+
+
+class LsRegulatorParams(eqx.Module):
+    """Hydromechanical regulator (seeds 000/002): flow compensator (margin) and pressure cut-off.
+
+    Both spools are quasi-static: spool travel ``x = (p - set) / gradient``, their spring
+    gradients, so the held margin droops with the control piston's position.
+    """
+
+    margin: float  # [Pa] FC set point, delivery minus LS pressure
+    margin_gradient: float  # [Pa] FC spring gradient per unit normalised travel
+    cutoff: float  # [Pa] PC set point (gauge)
+    cutoff_gradient: float  # [Pa] PC spring gradient per unit normalised travel
+
+
+class EhActuatorParams(eqx.Module):
+    """Electro-hydraulic displacement control: a proportional valve on the control piston, closed
+    on the measured swash angle, behind a commanded set point with bandwidth and rate limit."""
+
+    time_constant: float  # [s] set-point filter, 1 / (2 pi bandwidth)
+    rate: float  # [1/s] rate limit of the normalised displacement set point
+    angle_band: float  # [rad] angle error that fully opens the proportional valve
+    cutoff: float  # [Pa] hydraulic pressure cut-off kept as a safety (gauge)
+    cutoff_gradient: float  # [Pa]
+
+
+class FlowSharingParams(eqx.Module):
+    """Post-compensated flow-sharing sections (Walvoil DPX type, seeds 000/001), shape (n,).
+
+    Main-spool metering edge into an intermediate chamber, then a local compensator spool whose
+    spring holds that chamber ``preload + gradient (1 - opening)`` above the LS pressure.
+    """
+
+    kv_meter: Array  # [m^3/(s sqrt(Pa))] P -> intermediate chamber at full spool opening
+    kv_out: Array  # [m^3/(s sqrt(Pa))] A/B -> T at full spool opening
+    kv_compensator: Array  # [m^3/(s sqrt(Pa))] compensator fully open
+    preload: Array  # [Pa] compensator spring preload over its area
+    gradient: Array  # [Pa] compensator spring gradient, fully open to closed
+    deadband: Array  # [-] main-spool overlap
+    leak_conductance: Array  # [m^3/(s Pa)] clearance leakage of a closed edge
+    time_constant: Array  # [s] main-spool lag
+    rate: Array  # [1/s] main-spool rate limit
+    ls_bleed: float  # [m^3/(s Pa)] LS line bleed to tank (laminar)
+
+
+class BenchLoadParams(eqx.Module):
+    """Loads of a test rig: each section's port line ends in a proportional relief valve whose
+    set pressure the rig commands (seed 001), shape (n,)."""
+
+    volume: Array  # [m^3] port line and load-valve volume
+    conductance: Array  # [m^3/(s Pa)] flow gradient of the load valve above its set pressure
+    smoothing: float  # [Pa] cracking corner of the load valves
+
+
+class BenchParams(eqx.Module):
+    """A pump and valve-block test rig without a front: LS or EH pump, sections, relief loads."""
+
+    fluid: FluidParams
+    orifice: OrificeParams
+    pump: SwashPumpParams
+    regulator: LsRegulatorParams
+    eh: EhActuatorParams
+    drive: DriveParams
+    sections: FlowSharingParams
+    relief: ReliefParams  # main relief behind the pressure cut-off
+    loads: BenchLoadParams
+    pump_line: HoseParams  # shape (1,)
+    gallery_volume: float  # [m^3] pump outlet and valve inlet gallery, pump hose aside

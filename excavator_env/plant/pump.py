@@ -22,19 +22,25 @@ class PumpOutput(NamedTuple):
 
 
 def gear_pump(
-    pump: GearPumpParams, fluid: FluidParams, speed: Array, p_outlet: Array
+    pump: GearPumpParams,
+    fluid: FluidParams,
+    speed: Array,
+    p_outlet: Array,
+    fraction: Array | float = 1.0,
 ) -> PumpOutput:
     """Delivered flow and shaft power of the pump at shaft ``speed`` [rad/s] and outlet pressure.
 
-    ``Q = D omega / (2 pi) - C_s dp D / (2 pi mu)``;
-    ``T = D dp / (2 pi) + C_f |dp| D / (2 pi) + C_v mu omega D / (2 pi)``.
+    ``Q = x D omega / (2 pi) - C_s dp D / (2 pi mu)``;
+    ``T = x D dp / (2 pi) + C_f |dp| D / (2 pi) + C_v mu omega D / (2 pi)``, with ``x`` the
+    displacement fraction (1 for a fixed pump); losses scale with the full displacement ``D``, so
+    a destroked variable pump keeps its standby losses.
     """
     d_rad = pump.displacement / (2.0 * jnp.pi)  # [m^3/rad]
     dp = p_outlet - fluid.p_tank
     mu = viscosity(fluid)
     slip_gain = pump.slip_coefficient * d_rad / mu
-    flow = d_rad * speed - slip_gain * dp
-    torque = d_rad * dp + pump.friction_coefficient * jnp.abs(dp) * d_rad
+    flow = fraction * d_rad * speed - slip_gain * dp
+    torque = fraction * d_rad * dp + pump.friction_coefficient * jnp.abs(dp) * d_rad
     torque = torque + pump.viscous_coefficient * mu * speed * d_rad
     shaft_power = torque * speed
     return PumpOutput(flow, -slip_gain * jnp.ones_like(flow), shaft_power, shaft_power - dp * flow)

@@ -1,0 +1,20 @@
+"""Electro-hydraulic pump on the flow-sharing block: the load-sensing hardware with the swash
+angle set by a commanded displacement (``Command.displacement``) instead of the FC spool.
+
+Same plant as :mod:`excavator_env.circuits.load_sensing`; its hydraulic pressure cut-off stays.
+"""
+
+from functools import partial
+
+from excavator_env.circuits.load_sensing import (
+    Command,
+    PlantState,
+    initial_state,
+    outputs,
+    stored_energy,
+)
+from excavator_env.circuits.load_sensing import step as _ls_step
+
+step = partial(_ls_step, regulator="eh")
+
+__all__ = ["Command", "PlantState", "initial_state", "outputs", "step", "stored_energy"]
