@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from excavator_env.circuits import open_centre
+from excavator_env.circuits import front, open_centre
 from excavator_env.cycles import get_cycle
 from excavator_env.cycles.jcmas import inverse_kinematics
 from excavator_env.params.sets.jcb_micro import RPM
@@ -80,7 +80,7 @@ def _steady_drift(machine, theta, p_sys, p_gallery):
     LuGre friction ``sign(v) g(v) + sigma_2 v`` (seed 004 eqs. 3-5 with ``dz/dt = 0``).
     """
     cyl, fl, fr = machine.cylinders, machine.fluid, machine.cylinders.friction
-    _, jac = open_centre._geometry(machine, jnp.asarray(theta))
+    _, jac = front.geometry(machine, jnp.asarray(theta))
     hold = np.asarray(-linkage.gravity_forces(machine.linkage, jnp.asarray(theta)) / jac)
     g_edge = np.asarray(machine.spools.leak_conductance)
     drift = []

@@ -19,6 +19,7 @@ import equinox as eqx
 from jax import Array
 from jax import numpy as jnp
 
+from excavator_env.circuits import front
 from excavator_env.circuits.common import lag_rate, lag_step
 from excavator_env.params.types import MachineParams
 from excavator_env.plant import cylinder, linkage, valves
@@ -79,10 +80,6 @@ class Flows(NamedTuple):
     p_gallery: Array  # [Pa] tank-gallery pressure behind return line and filter
     p_ls: Array  # [Pa]
     shaft_power: Array  # [W]
-
-
-def _geometry(params: MachineParams, theta: Array) -> tuple[Array, Array]:
-    return linkage.strokes(params.linkage, theta), linkage.stroke_jacobian(params.linkage, theta)
 
 
 def _flows(
@@ -171,43 +168,20 @@ def _hydraulic_powers(
     }
 
 
-def _mechanical_energy(params: MachineParams, theta: Array, omega: Array) -> Array:
-    lk = params.linkage
-    return linkage.potential_energy(lk, theta) + linkage.kinetic_energy(lk, theta, omega)
-
-
 def _capacitances(params: MachineParams, x: Array) -> tuple[Array, Array, Array]:
-    """[m^3/Pa] of both chambers of each cylinder and of the pump gallery, each with its hoses
-    lumped in (DESIGN.md 3: a hose node of its own would have a ~0.06 ms time constant)."""
+    """[m^3/Pa] of both chambers of each cylinder and of the pump gallery with its hose."""
     fl, lines = params.fluid, params.lines
-    v_a, v_b = cylinder.chamber_volumes(params.cylinders, x, params.linkage.cylinder_stroke)
-    c_a = capacitance(fl, v_a) + hose_capacitance(fl, lines.work_lines_a)
-    c_b = capacitance(fl, v_b) + hose_capacitance(fl, lines.work_lines_b)
+    c_a, c_b = front.chamber_capacitances(params, x)
     c_sys = capacitance(fl, lines.pump_gallery_volume) + hose_capacitance(fl, lines.pump_line)[0]
     return c_a, c_b, c_sys
 
 
 def _stored_energy(params: MachineParams, state: PlantState) -> Array:
     """[J] elastic energy of oil and hose walls in gallery and chambers."""
-    fl = params.fluid
-    c_a, c_b, c_sys = _capacitances(params, linkage.strokes(params.linkage, state.theta))
-    return (
-        compression_energy(fl, c_sys, state.p_sys)
-        + jnp.sum(compression_energy(fl, c_a, state.p_a))
-        + jnp.sum(compression_energy(fl, c_b, state.p_b))
-    )
-
-
-def _generalised_forces(
-    params: MachineParams, theta: Array, omega: Array, rod_force: Array, jac: Array
-) -> Array:
-    """[N m] gravity, velocity terms, cylinder and external forces on the joints."""
-    lk = params.linkage
-    return (
-        linkage.gravity_forces(lk, theta)
-        - linkage.velocity_forces(lk, theta, omega)
-        + jac * rod_force
-        + linkage.tip_force_generalised(lk, theta)
+    fl, lines = params.fluid, params.lines
+    c_sys = capacitance(fl, lines.pump_gallery_volume) + hose_capacitance(fl, lines.pump_line)[0]
+    return compression_energy(fl, c_sys, state.p_sys) + front.chamber_energy(
+        params, state.theta, state.p_a, state.p_b
     )
 
 
@@ -267,10 +241,9 @@ def step(
 
     The energies carry every ledger key except ``residual`` (see :mod:`excavator_env.energy`).
     """
-    fl, cyl, lk, pav_p = params.fluid, params.cylinders, params.linkage, params.pav
-    x, jac = _geometry(params, state.theta)
+    fl, pav_p = params.fluid, params.pav
+    x, jac = front.geometry(params, state.theta)
     v = jac * state.omega
-    stroke = lk.cylinder_stroke
 
     # pump drive and spools: rate-limited lags, exact over the step
     speed = lag_step(
@@ -316,37 +289,16 @@ def step(
     # shaft power at the new outlet pressure (the pump flow is affine in pressure: exact)
     shaft = gear_pump(params.pump, fl, speed, p_sys + f.dp_pump_line).shaft_power
     powers = _hydraulic_powers(params, f._replace(shaft_power=shaft), p_sys, p_a, p_b)
-    _, _, leak_loss = cylinder.leakage(cyl, fl, p_a, p_b)
 
-    # cylinders + linkage: LuGre exact update, implicit damping in the velocity solve
-    fr = cyl.friction
-    z = cylinder.lugre_z_update(fr, state.z, v, dt)
-    z_dot = (z - state.z) / dt
-    damping = fr.sigma1 + fr.sigma2 + cylinder.end_stop_damping(cyl, x, stroke)
-    f_friction_explicit = fr.sigma0 * z + fr.sigma1 * (z_dot - v)
-    f_spring = cylinder.end_stop_force(cyl, x, jnp.zeros_like(v), stroke)
-    rod_force_explicit = cylinder.piston_force(cyl, fl, p_a, p_b) - f_friction_explicit - f_spring
-    gen = _generalised_forces(params, state.theta, state.omega, rod_force_explicit, jac)
-    mass = linkage.mass_matrix(lk, state.theta)
-    omega = jnp.linalg.solve(
-        mass + dt * jnp.diag(jac * jac * damping), mass @ state.omega + dt * gen
-    )
-    theta = state.theta + dt * omega
-    v_new = jac * omega
-    friction_power = (f_friction_explicit + f_spring + damping * v_new) * v_new
-
+    # cylinders + linkage
+    moved = front.advance(params, state.theta, state.omega, state.z, p_a, p_b, dt)
     new = PlantState(
-        theta=theta, omega=omega, p_a=p_a, p_b=p_b, p_sys=p_sys, spool=spool,
-        pav=state.pav + dy, z=z, speed=speed,
+        theta=moved.theta, omega=moved.omega, p_a=p_a, p_b=p_b, p_sys=p_sys, spool=spool,
+        pav=state.pav + dy, z=moved.z, speed=speed,
     )  # fmt: skip
-    tip_shift = linkage.tip_position(lk, theta) - linkage.tip_position(lk, state.theta)
     energies = {key: value * dt for key, value in powers.items()}
-    energies["actuators"] = (jnp.sum(friction_power) + jnp.sum(leak_loss)) * dt
-    energies["actuator_work"] = (
-        _mechanical_energy(params, theta, omega)
-        - _mechanical_energy(params, state.theta, state.omega)
-        - lk.tip_force @ tip_shift
-    )
+    energies["actuators"] = moved.actuators
+    energies["actuator_work"] = moved.actuator_work
     energies["fluid_stored"] = _stored_energy(params, new) - _stored_energy(params, state)
     return new, energies
 
@@ -357,21 +309,16 @@ def rhs(params: MachineParams, state: PlantState, command: Command) -> tuple[Pla
     The powers carry ``input`` and every loss key; ``actuator_work`` and ``fluid_stored`` follow
     from the state functions :func:`mechanical_energy` and :func:`stored_energy`.
     """
-    fl, cyl, lk = params.fluid, params.cylinders, params.linkage
-    x, jac = _geometry(params, state.theta)
+    lk = params.linkage
+    x, jac = front.geometry(params, state.theta)
     v = jac * state.omega
-    stroke = lk.cylinder_stroke
     f = _flows(params, state.p_sys, state.p_a, state.p_b, state.pav, state.spool, state.speed, v)
-    f_sys, f_a, f_b, leak_loss = _net_inflows(params, f, state.p_a, state.p_b, v)
+    f_sys, f_a, f_b, _ = _net_inflows(params, f, state.p_a, state.p_b, v)
     c_a, c_b, c_sys = _capacitances(params, x)
     target, _ = valves.pav_target(params.pav, state.p_sys, f.p_ls)
-    fr = cyl.friction
-    z_dot = v - cylinder.lugre_rate(fr, v) * state.z
-    f_friction = cylinder.lugre_force(fr, state.z, z_dot, v)
-    f_end = cylinder.end_stop_force(cyl, x, v, stroke)
-    rod_force = cylinder.piston_force(cyl, fl, state.p_a, state.p_b) - f_friction - f_end
-    gen = _generalised_forces(params, state.theta, state.omega, rod_force, jac)
-    d_omega = jnp.linalg.solve(linkage.mass_matrix(lk, state.theta), gen)
+    d_omega, z_dot, actuator_loss = front.rates(
+        params, state.theta, state.omega, state.z, state.p_a, state.p_b
+    )
     derivative = PlantState(
         theta=state.omega,
         omega=d_omega,
@@ -391,14 +338,14 @@ def rhs(params: MachineParams, state: PlantState, command: Command) -> tuple[Pla
         ),
     )
     powers = _hydraulic_powers(params, f, state.p_sys, state.p_a, state.p_b)
-    powers["actuators"] = jnp.sum((f_friction + f_end) * v + leak_loss)
+    powers["actuators"] = actuator_loss
     powers["tip_power"] = lk.tip_force @ linkage.tip_velocity(lk, state.theta, state.omega)
     return derivative, powers
 
 
 def mechanical_energy(params: MachineParams, state: PlantState) -> Array:
     """[J] potential plus kinetic energy of the front."""
-    return _mechanical_energy(params, state.theta, state.omega)
+    return front.mechanical_energy(params, state.theta, state.omega)
 
 
 def stored_energy(params: MachineParams, state: PlantState) -> Array:
@@ -412,12 +359,9 @@ def initial_state(params: MachineParams, theta: Array) -> PlantState:
     Each cylinder's chamber on the loaded side is pressurised so the rods balance gravity exactly;
     the other chamber sits at tank pressure; the gallery at the PAV's standby pressure.
     """
-    fl, cyl, lk = params.fluid, params.cylinders, params.linkage
+    fl = params.fluid
     p_transition = params.orifice.p_transition
-    _, jac = _geometry(params, theta)
-    force = -linkage.gravity_forces(lk, theta) / jac  # [N] rod force that holds the pose
-    p_a = fl.p_tank + jnp.maximum(force, 0.0) / cyl.area_a
-    p_b = fl.p_tank + jnp.maximum(-force, 0.0) / cyl.area_b
+    p_a, p_b = front.holding_pressures(params, theta)
     zeros = jnp.zeros(3)
     speed = jnp.asarray(params.drive.speed_nominal)
     # PAV at its standby equilibrium: it bypasses the whole pump flow at margin + droop
@@ -442,7 +386,7 @@ def initial_state(params: MachineParams, theta: Array) -> PlantState:
 
 def outputs(params: MachineParams, state: PlantState) -> dict[str, Array]:
     """Measured signals of the plant: pressures, flows and strokes (timeseries columns, SI)."""
-    x, jac = _geometry(params, state.theta)
+    x, jac = front.geometry(params, state.theta)
     v = jac * state.omega
     f = _flows(params, state.p_sys, state.p_a, state.p_b, state.pav, state.spool, state.speed, v)
     return {
