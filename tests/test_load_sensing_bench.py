@@ -70,7 +70,7 @@ def _last(series, key, case, n=50):
 
 
 def test_margin_is_the_set_point_plus_the_regulator_droop(rig, steady):
-    pump, reg = rig.pump, rig.regulator
+    pump, reg = rig.ls.pump, rig.ls.regulator
     for case in range(4):
         p = _last(steady, "p_pump", case)
         margin = p - _last(steady, "p_ls", case)
@@ -92,7 +92,7 @@ def test_margin_is_the_set_point_plus_the_regulator_droop(rig, steady):
 
 
 def test_ls_property_a_load_step_barely_moves_a_sections_flow(rig, steady):
-    block = rig.sections
+    block = rig.ls.sections
     # (base case, raised case, the raised (lower-load) section, the highest-load section)
     for base, raised, lower, highest in ((0, 1, 1, 0), (2, 3, 0, 1)):
         q0, q1 = _last(steady, "q_sections", base), _last(steady, "q_sections", raised)
@@ -111,9 +111,9 @@ def test_ls_property_a_load_step_barely_moves_a_sections_flow(rig, steady):
 def test_pressure_cutoff_holds_against_a_blocked_load(rig, steady):
     p = steady["p_pump"][4]
     assert float(np.mean(p[-50:]) - rig.fluid.p_tank) == pytest.approx(
-        rig.regulator.cutoff, abs=CUTOFF_ATOL
+        rig.ls.regulator.cutoff, abs=CUTOFF_ATOL
     )
-    assert float(np.max(steady["state"].p_sys[4])) < float(rig.relief.p_crack[0])
+    assert float(np.max(steady["state"].p_sys[4])) < float(rig.ls.relief.p_crack[0])
 
 
 def test_swash_plate_settles_and_sticks(rig, steady):
@@ -126,7 +126,7 @@ def test_swash_plate_settles_and_sticks(rig, steady):
 
 def _cycle_run(rig, circuit, name, n_sub, displacement=1.0):
     cycle = get_bench_cycle(name, CONTROL_DT)
-    params = eqx.tree_at(lambda p: p.regulator.margin, rig, cycle.margin)
+    params = eqx.tree_at(lambda p: p.ls.regulator.margin, rig, cycle.margin)
     state0 = eqx.tree_at(
         lambda s: s.speed, load_sensing.initial_state(params), jnp.asarray(cycle.speed)
     )
@@ -148,7 +148,7 @@ def test_flow_sharing_under_saturation(rig):
     q = series["q_sections"][window].mean(axis=0)
     margin = (series["p_pump"] - series["p_ls"])[window].mean()
     assert margin < cycle.margin  # saturated: the pump cannot hold its margin
-    deadband = np.asarray(rig.sections.deadband)
+    deadband = np.asarray(rig.ls.sections.deadband)
     opening = (cycle.spool[window][0] - deadband) / (1.0 - deadband)
     assert np.all(q > 0.0)
     assert q[0] / q[1] == pytest.approx(opening[0] / opening[1], rel=SHARING_RTOL)

@@ -306,17 +306,24 @@ class BenchLoadParams(eqx.Module):
     smoothing: float  # [Pa] cracking corner of the load valves
 
 
+class LsHardware(eqx.Module):
+    """What the load-sensing and electro-hydraulic circuits add to a machine: the swash-plate
+    pump with both regulators, the flow-sharing sections and the main relief."""
+
+    pump: SwashPumpParams
+    regulator: LsRegulatorParams
+    eh: EhActuatorParams
+    sections: FlowSharingParams
+    relief: ReliefParams  # main relief behind the pressure cut-off
+
+
 class BenchParams(eqx.Module):
     """A pump and valve-block test rig without a front: LS or EH pump, sections, relief loads."""
 
     fluid: FluidParams
     orifice: OrificeParams
-    pump: SwashPumpParams
-    regulator: LsRegulatorParams
-    eh: EhActuatorParams
+    ls: LsHardware
     drive: DriveParams
-    sections: FlowSharingParams
-    relief: ReliefParams  # main relief behind the pressure cut-off
     loads: BenchLoadParams
     pump_line: HoseParams  # shape (1,)
     gallery_volume: float  # [m^3] pump outlet and valve inlet gallery, pump hose aside

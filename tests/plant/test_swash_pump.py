@@ -13,7 +13,7 @@ LOAD_INDEPENDENCE = 0.01  # a 7 MPa load rise on a compensated section: the spri
 
 
 def test_mean_pressure_torque_is_the_average_over_the_delivery_half_turn():
-    pump = bench_two_sections.parameters().pump
+    pump = bench_two_sections.parameters().ls.pump
     p, alpha = 15.0e6, 0.2
     theta = np.linspace(0.0, 2.0 * np.pi, 20000, endpoint=False)
     # seed 003 eqs. 6-9 per piston, pressurised on the delivery half (0 < theta < pi)
@@ -28,7 +28,7 @@ def test_mean_pressure_torque_is_the_average_over_the_delivery_half_turn():
 
 
 def test_control_divider_spans_vent_to_delivery_with_a_consistent_slope():
-    pump = bench_two_sections.parameters().pump
+    pump = bench_two_sections.parameters().ls.pump
     travel = jnp.linspace(-0.3, 0.3, 601)
     fraction, slope = swash_pump.control_fraction(pump, travel)
     assert float(fraction[0]) == 0.0 and float(fraction[-1]) == 1.0
@@ -40,7 +40,7 @@ def test_control_divider_spans_vent_to_delivery_with_a_consistent_slope():
 
 
 def test_compensated_sections_share_flow_by_opening_whatever_their_loads():
-    block = bench_two_sections.parameters().sections
+    block = bench_two_sections.parameters().ls.sections
     opening = jnp.array([0.6, 0.3])
     p_pump, p_ls = 17.0e6, 15.0e6
     low = flow_sharing.section_flow(block, opening, p_pump, p_ls, jnp.array([15.0e6, 5.0e6]), 5e4)

@@ -23,6 +23,7 @@ from excavator_env.params.types import (
     GearPumpParams,
     HoseParams,
     KarnoppParams,
+    LsHardware,
     LsRegulatorParams,
     OrificeParams,
     ReliefParams,
@@ -145,12 +146,8 @@ def parameters() -> BenchParams:
     return BenchParams(
         fluid=fluid,
         orifice=OrificeParams(p_transition=0.05 * MPA),
-        pump=pump,
-        regulator=regulator,
-        eh=eh,
+        ls=LsHardware(pump=pump, regulator=regulator, eh=eh, sections=sections, relief=relief),
         drive=drive,
-        sections=sections,
-        relief=relief,
         loads=loads,
         pump_line=pump_line,
         gallery_volume=0.3e-3,  # [m^3] [estimate] pump outlet block and valve inlet
