@@ -35,18 +35,31 @@ class OperatorState(NamedTuple):
     integral: Array  # [m s] integrated stroke error, shape (3,)
 
 
-def default_params(machine: MachineParams) -> OperatorParams:
-    """Operator gains for a machine: feed-forward from its valve and cylinder data."""
-    sp, cyl = machine.spools, machine.cylinders
-    open_range = 1.0 - sp.deadband
-    flow_per_opening = sp.kv_pa * jnp.sqrt(machine.pav.margin)  # [m^3/s] at full opening
+def default_params(machine: MachineParams, circuit: str = "open_centre") -> OperatorParams:
+    """Operator gains for a machine on a circuit: feed-forward from its valve and cylinder data.
+
+    On ``open_centre`` the metering edges see the PAV margin; on the flow-sharing circuits
+    (``load_sensing``, ``electro_hydraulic``) the pump margin less the compensator's spring.
+    """
+    cyl = machine.cylinders
+    if circuit == "open_centre":
+        sp = machine.spools
+        deadband = sp.deadband
+        # the first edge to open is the tank edge: overrunning loads move from there on
+        first_edge = sp.deadband - sp.meter_out_lead
+        flow_per_opening = sp.kv_pa * jnp.sqrt(machine.pav.margin)  # [m^3/s] fully open
+    else:
+        block, margin = machine.ls.sections, machine.ls.regulator.margin
+        deadband = first_edge = block.deadband
+        drop = margin - block.preload - 0.5 * block.gradient
+        flow_per_opening = block.kv_meter * jnp.sqrt(drop)
+    open_range = 1.0 - deadband
     return OperatorParams(
         gain=jnp.full(3, 40.0),  # [1/m] full spool at 25 mm error: tuned on tracking, not energy
         integral_gain=jnp.full(3, 40.0),  # [1/(m s)]
         feedforward_extend=open_range * cyl.area_a / flow_per_opening,
         feedforward_retract=open_range * cyl.area_b / flow_per_opening,
-        # the first edge to open is the tank edge: overrunning loads move from there on
-        deadband=sp.deadband - sp.meter_out_lead,
+        deadband=first_edge,
         deadband_width=0.02,
         integral_limit=0.01,
     )

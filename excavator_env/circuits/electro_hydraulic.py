@@ -8,8 +8,8 @@ from functools import partial
 
 from excavator_env.circuits.load_sensing import (
     Command,
-    PlantState,
     initial_state,
+    mechanical_energy,
     outputs,
     stored_energy,
 )
@@ -17,4 +17,6 @@ from excavator_env.circuits.load_sensing import step as _ls_step
 
 step = partial(_ls_step, regulator="eh")
 
-__all__ = ["Command", "PlantState", "initial_state", "outputs", "step", "stored_energy"]
+__all__ = [
+    "Command", "initial_state", "mechanical_energy", "outputs", "step", "stored_energy",
+]  # fmt: skip

@@ -20,6 +20,7 @@ import jax
 from jax import Array
 from jax import numpy as jnp
 
+from excavator_env.circuits import front
 from excavator_env.circuits.common import lag_step
 from excavator_env.params.types import (
     BenchParams,
@@ -27,9 +28,10 @@ from excavator_env.params.types import (
     FluidParams,
     HoseParams,
     LsHardware,
+    MachineParams,
     SwashPumpParams,
 )
-from excavator_env.plant import flow_sharing, swash_pump, valves
+from excavator_env.plant import cylinder, flow_sharing, swash_pump, valves
 from excavator_env.plant.fluid import capacitance, compression_energy
 from excavator_env.plant.hose import hose_capacitance, hose_pressure_drop
 from excavator_env.plant.pump import PumpOutput, gear_pump
@@ -38,7 +40,7 @@ from excavator_env.plant.smooth import ramp01, smooth_relu, smooth_relu_slope
 LS_FADE = 0.05  # [-] spool opening over which a section's LS signal fades in
 
 
-class PlantState(eqx.Module):
+class BenchState(eqx.Module):
     """Rig state: pressures [Pa abs], swash angle [rad] and rate [rad/s], spools, set point."""
 
     p_sys: Array  # () gallery
@@ -51,10 +53,12 @@ class PlantState(eqx.Module):
 
 
 class Command(NamedTuple):
-    spool: Array  # (n,) [-] in [-1, 1]; the rig's sections meter in one direction (> 0)
-    load_pressure: Array  # (n,) [Pa] gauge set pressure of each load valve
-    displacement: Array  # () [-] EH set point in [0, 1] (ignored by the hydromechanical pump)
+    """Plant inputs held over a control interval."""
+
+    spool: Array  # (n,) [-] in [-1, 1], > 0 extends (the rig's sections meter one way only)
     speed: Array  # () [rad/s] shaft speed command
+    displacement: Array | float = 1.0  # [-] EH set point in [0, 1] (the LS pump ignores it)
+    load_pressure: Array | None = None  # (n,) [Pa] gauge set pressures of the rig's load valves
 
 
 def _ls_pressure(params: BenchParams, opening: Array, p_load: Array) -> Array:
@@ -200,10 +204,9 @@ def _lags(hw: LsHardware, drive: DriveParams, state: Any, command: Any, dt: floa
     return speed, spool, alpha_set
 
 
-def step(
-    params: BenchParams, state: PlantState, command: Command, dt: float, regulator: str = "ls"
-) -> tuple[PlantState, dict[str, Array]]:
-    """Advance the rig by ``dt`` [s]; returns the new state and the step's energies [J]."""
+def _bench_step(
+    params: BenchParams, state: BenchState, command: Command, dt: float, regulator: str
+) -> tuple[BenchState, dict[str, Array]]:
     fl, hw = params.fluid, params.ls
     p_t = fl.p_tank
     speed, spool, alpha_set = _lags(hw, params.drive, state, command, dt)
@@ -240,7 +243,7 @@ def step(
     d_alpha = alpha_new - state.alpha
     d_load = load_0 + load_1 * d_sys
 
-    new = PlantState(
+    new = BenchState(
         p_sys=state.p_sys + d_sys,
         p_load=state.p_load + d_load,
         alpha=alpha_new,
@@ -273,8 +276,7 @@ def step(
     return new, energies
 
 
-def stored_energy(params: BenchParams, state: PlantState) -> Array:
-    """[J] elastic energy of the oil in gallery, pump hose and load nodes."""
+def _bench_stored_energy(params: BenchParams, state: BenchState) -> Array:
     fl = params.fluid
     c_sys = capacitance(fl, params.gallery_volume) + hose_capacitance(fl, params.pump_line)[0]
     c_load = capacitance(fl, params.loads.volume)
@@ -283,10 +285,10 @@ def stored_energy(params: BenchParams, state: PlantState) -> Array:
     )
 
 
-def initial_state(params: BenchParams, n_sections: int = 2) -> PlantState:
-    """At rest: pump at full stroke, gallery and loads at tank pressure."""
+def _bench_initial_state(params: BenchParams) -> BenchState:
+    n_sections = params.loads.volume.shape[0]
     p_t = jnp.asarray(params.fluid.p_tank)
-    return PlantState(
+    return BenchState(
         p_sys=p_t,
         p_load=jnp.full(n_sections, params.fluid.p_tank),
         alpha=jnp.asarray(params.ls.pump.alpha_max),
@@ -297,8 +299,7 @@ def initial_state(params: BenchParams, n_sections: int = 2) -> PlantState:
     )
 
 
-def outputs(params: BenchParams, state: PlantState) -> dict[str, Array]:
-    """Measured signals: delivery, LS and load pressures, pump flow, displacement fraction."""
+def _bench_outputs(params: BenchParams, state: BenchState) -> dict[str, Array]:
     fl, pump = params.fluid, params.ls.pump
     fraction = state.alpha / pump.alpha_max
     delivered = gear_pump(pump.hydraulics, fl, state.speed, state.p_sys, fraction).flow
@@ -314,5 +315,262 @@ def outputs(params: BenchParams, state: PlantState) -> dict[str, Array]:
         "q_sections": q_sec,
         "p_intermediate": sec.p_intermediate,
         "compensator_opening": sec.opening,
+        "spool": state.spool,
+    }
+
+
+class ExcavatorState(eqx.Module):
+    """State of an excavator on the LS or EH circuit; pressures absolute [Pa], arrays (3,)."""
+
+    theta: Array  # [rad] relative joint angles
+    omega: Array  # [rad/s]
+    p_a: Array  # [Pa] cap-side chambers
+    p_b: Array  # [Pa] rod-side chambers
+    p_sys: Array  # () pump gallery
+    spool: Array  # [-] section spools, > 0 extends
+    alpha: Array  # () [rad] swash angle
+    rate: Array  # () [rad/s] swash rate
+    alpha_set: Array  # () [rad] EH set point after its filter
+    z: Array  # [m] LuGre bristles
+    speed: Array  # () [rad/s]
+
+
+class _Valves(NamedTuple):
+    """Flows [m^3/s] of the sections at one set of pressures, with their slopes."""
+
+    in_a: Array  # meter-in into port A (extension)
+    in_a_ds: Array  # d/d gallery pressure
+    in_a_da: Array  # d/d own chamber pressure
+    in_b: Array
+    in_b_ds: Array
+    in_b_db: Array
+    p_c_a: Array  # [Pa] intermediate pressures of the two meter-in paths
+    p_c_b: Array
+    out_a: Array  # meter-out A -> T (retraction), slope d/d p_a
+    out_a_s: Array
+    out_b: Array
+    out_b_s: Array
+
+
+def _excavator_valves(params: MachineParams, spool, p_sys, p_a, p_b, port_a, port_b, p_ls, p_gal):
+    """Flow-sharing meter-in with its compensator into the fed port, meter-out to the gallery."""
+    block, p_tr = params.ls.sections, params.orifice.p_transition
+    extend, retract = flow_sharing.spool_opening(block, spool)
+    shift_a, shift_b = port_a - p_a, port_b - p_b  # hose drops follow the piston, not pressure
+
+    def meter_in(opening, shift):
+        def flow(p_s, p_ch):
+            sec = flow_sharing.section_flow(block, opening, p_s, p_ls, p_ch + shift, p_tr)
+            return sec.flow, sec.p_intermediate
+
+        return flow
+
+    def with_slopes(fn, p_s, p_ch):
+        (q, p_c), (q_s, _) = jax.jvp(fn, (p_s, p_ch), (jnp.ones_like(p_s), jnp.zeros_like(p_ch)))
+        _, (q_c, _) = jax.jvp(fn, (p_s, p_ch), (jnp.zeros_like(p_s), jnp.ones_like(p_ch)))
+        return q, q_s, q_c, p_c
+
+    in_a, in_a_ds, in_a_da, p_c_a = with_slopes(meter_in(extend, shift_a), p_sys, p_a)
+    in_b, in_b_ds, in_b_db, p_c_b = with_slopes(meter_in(retract, shift_b), p_sys, p_b)
+    out_a, out_a_s = valves.edge_flow(
+        block.kv_out, retract, block.leak_conductance, port_a - p_gal, params.orifice
+    )
+    out_b, out_b_s = valves.edge_flow(
+        block.kv_out, extend, block.leak_conductance, port_b - p_gal, params.orifice
+    )
+    return _Valves(
+        in_a, in_a_ds, in_a_da, in_b, in_b_ds, in_b_db, p_c_a, p_c_b, out_a, out_a_s, out_b,
+        out_b_s,
+    )  # fmt: skip
+
+
+def _excavator_ls(params: MachineParams, spool: Array, port_a: Array, port_b: Array, p_t):
+    """[Pa] highest active load pressure: each section reports its fed port."""
+    extend, retract = flow_sharing.spool_opening(params.ls.sections, spool)
+    fed = jnp.where(extend >= retract, port_a, port_b)
+    weight = ramp01(jnp.maximum(extend, retract) / LS_FADE)
+    return jnp.max(p_t + weight * (fed - p_t))
+
+
+def _excavator_gallery_capacitance(params: MachineParams) -> Array:
+    fl, lines = params.fluid, params.lines
+    return capacitance(fl, lines.pump_gallery_volume) + hose_capacitance(fl, lines.pump_line)[0]
+
+
+def _excavator_step(
+    params: MachineParams, state: ExcavatorState, command: Command, dt: float, regulator: str
+) -> tuple[ExcavatorState, dict[str, Array]]:
+    fl, cyl, lines, hw = params.fluid, params.cylinders, params.lines, params.ls
+    p_t = fl.p_tank
+    speed, spool, alpha_set = _lags(hw, params.drive, state, command, dt)
+    state = eqx.tree_at(lambda s: s.alpha_set, state, alpha_set)
+    x, jac = front.geometry(params, state.theta)
+    v = jac * state.omega
+
+    # hoses: work-line drops follow the piston; the return line carries what the rods do not
+    # store; LS from the last step's ports
+    dp_a = hose_pressure_drop(fl, lines.work_lines_a, cyl.area_a * v)
+    dp_b = hose_pressure_drop(fl, lines.work_lines_b, -cyl.area_b * v)
+    port_a, port_b = state.p_a + dp_a, state.p_b + dp_b
+    p_ls = _excavator_ls(params, spool, port_a, port_b, p_t)
+    sup = _supply(hw, fl, lines.pump_line, state, speed, p_ls, regulator)
+    q_return = sup.out.flow - jnp.sum((cyl.area_a - cyl.area_b) * v)
+    p_gal = p_t + hose_pressure_drop(fl, lines.return_line, q_return)[0]
+    p_gal = p_gal + lines.filter_resistance * q_return
+    f = _excavator_valves(params, spool, state.p_sys, state.p_a, state.p_b, port_a, port_b,
+                          p_ls, p_gal)  # fmt: skip
+    q_bleed = hw.sections.ls_bleed * (p_ls - p_t)
+    q_ab, q_b_out, _ = cylinder.leakage(cyl, fl, state.p_a, state.p_b)
+    c_a, c_b = (c / dt for c in front.chamber_capacitances(params, x))
+    c_sys = _excavator_gallery_capacitance(params) / dt
+    g_ab = cyl.leak_internal
+
+    def solve(mu_a, mu_a_s, mu_b, mu_b_s, q_rel, g_rel):
+        """Chambers affine in the gallery increment (arrowhead), then gallery and swash plate."""
+        f_a = f.in_a - f.out_a + mu_a - q_ab - cyl.area_a * v
+        f_b = f.in_b - f.out_b + mu_b + q_ab - q_b_out + cyl.area_b * v
+        m11 = c_a - f.in_a_da + f.out_a_s - mu_a_s + g_ab
+        m22 = c_b - f.in_b_db + f.out_b_s - mu_b_s + g_ab + cyl.leak_external
+        det = m11 * m22 - g_ab * g_ab
+        alpha_a = (m22 * f_a + g_ab * f_b) / det
+        alpha_b = (m11 * f_b + g_ab * f_a) / det
+        beta_a = (m22 * f.in_a_ds + g_ab * f.in_b_ds) / det
+        beta_b = (m11 * f.in_b_ds + g_ab * f.in_a_ds) / det
+        flow_in = jnp.sum(f.in_a + f.in_b + f.in_a_da * alpha_a + f.in_b_db * alpha_b)
+        slope_in = jnp.sum(f.in_a_ds + f.in_b_ds + f.in_a_da * beta_a + f.in_b_db * beta_b)
+        sys_diag = c_sys - sup.out.dflow_dp + g_rel + sup.g_ctl + slope_in
+        sys_rhs = sup.out.flow - flow_in - q_rel - sup.q_ctl - q_bleed
+        d_sys, alpha_new, rate_new = _swash_solve(
+            hw.pump, state.alpha, state.rate, sup, sys_diag, sys_rhs, dt
+        )
+        return d_sys, alpha_a + beta_a * d_sys, alpha_b + beta_b * d_sys, alpha_new, rate_new
+
+    mu_a, mu_a_s = valves.makeup_flow(params.makeup, p_gal, state.p_a)
+    mu_b, mu_b_s = valves.makeup_flow(params.makeup, p_gal, state.p_b)
+    d_sys, d_a, d_b, _, _ = solve(mu_a, mu_a_s, mu_b, mu_b_s, sup.q_rel, sup.g_rel)
+    # check and relief valves switch hard: linearise them again where the first solve landed
+    mu_a, mu_a_s = valves.makeup_flow(params.makeup, p_gal, state.p_a + d_a)
+    mu_b, mu_b_s = valves.makeup_flow(params.makeup, p_gal, state.p_b + d_b)
+    q_rel, g_rel = valves.relief_flow(hw.relief, state.p_sys + d_sys)
+    mu_a, mu_b, q_rel = mu_a - mu_a_s * d_a, mu_b - mu_b_s * d_b, q_rel - g_rel * d_sys
+    d_sys, d_a, d_b, alpha_new, rate_new = solve(mu_a, mu_a_s, mu_b, mu_b_s, q_rel, g_rel)
+    d_alpha = alpha_new - state.alpha
+    p_a, p_b = state.p_a + d_a, state.p_b + d_b
+
+    # the flows transported: the solve's linearisation, so each node balances
+    q_pump = sup.out.flow + sup.out.dflow_dp * d_sys + sup.q_alpha * d_alpha
+    in_a = f.in_a + f.in_a_ds * d_sys + f.in_a_da * d_a
+    in_b = f.in_b + f.in_b_ds * d_sys + f.in_b_db * d_b
+    out_a, out_b = f.out_a + f.out_a_s * d_a, f.out_b + f.out_b_s * d_b
+    mu_a, mu_b = mu_a + mu_a_s * d_a, mu_b + mu_b_s * d_b
+    q_rel = q_rel + g_rel * d_sys
+    q_ctl = sup.q_ctl + sup.g_ctl * d_sys
+
+    # powers at mid-step gauge pressures; the tank gallery sits behind return line and filter
+    g_sys = state.p_sys - p_t + 0.5 * d_sys
+    g_a, g_b = state.p_a - p_t + 0.5 * d_a, state.p_b - p_t + 0.5 * d_b
+    g_gal = p_gal - p_t
+    metering = (state.p_sys - f.p_c_a) * in_a + (state.p_sys - f.p_c_b) * in_b
+    through = (g_sys - g_a - dp_a) * in_a + (g_sys - g_b - dp_b) * in_b
+    shaft = sup.out.shaft_power
+    moved = front.advance(params, state.theta, state.omega, state.z, p_a, p_b, dt)
+    new = ExcavatorState(
+        theta=moved.theta, omega=moved.omega, p_a=p_a, p_b=p_b, p_sys=state.p_sys + d_sys,
+        spool=spool, alpha=alpha_new, rate=rate_new, alpha_set=alpha_set, z=moved.z, speed=speed,
+    )  # fmt: skip
+    energies = {
+        "input": shaft * dt,
+        "pump": (shaft - (g_sys + sup.dp_line) * q_pump + g_sys * q_ctl) * dt,
+        "prv": g_sys * q_rel * dt,
+        "valves": (
+            jnp.sum(metering)
+            + jnp.sum((g_a + dp_a - g_gal) * out_a + (g_b + dp_b - g_gal) * out_b)
+            + jnp.sum((g_gal - g_a) * mu_a + (g_gal - g_b) * mu_b)
+            + g_sys * q_bleed
+        )
+        * dt,
+        "compensators": jnp.sum(through - metering) * dt,
+        "hoses": (
+            sup.dp_line * q_pump
+            + jnp.sum(dp_a * (in_a - out_a) + dp_b * (in_b - out_b))
+            + g_gal * jnp.sum(out_a + out_b - mu_a - mu_b)
+        )
+        * dt,
+        "actuators": moved.actuators,
+        "actuator_work": moved.actuator_work,
+        "fluid_stored": stored_energy(params, new) - stored_energy(params, state),
+    }
+    return new, energies
+
+
+def step(
+    params: BenchParams | MachineParams,
+    state: Any,
+    command: Command,
+    dt: float,
+    regulator: str = "ls",
+) -> tuple[Any, dict[str, Array]]:
+    """Advance the plant (a rig or an excavator) by ``dt`` [s]; new state and energies [J].
+
+    ``regulator`` is ``"ls"`` (FC + PC spools) or ``"eh"`` (commanded displacement).
+    """  # fmt: skip
+    if isinstance(params, BenchParams):
+        return _bench_step(params, state, command, dt, regulator)
+    return _excavator_step(params, state, command, dt, regulator)
+
+
+def stored_energy(params: BenchParams | MachineParams, state: Any) -> Array:
+    """[J] elastic energy of the oil (and hose walls) in every node."""
+    if isinstance(params, BenchParams):
+        return _bench_stored_energy(params, state)
+    fl = params.fluid
+    return compression_energy(fl, _excavator_gallery_capacitance(params), state.p_sys) + (
+        front.chamber_energy(params, state.theta, state.p_a, state.p_b)
+    )
+
+
+def mechanical_energy(params: MachineParams, state: ExcavatorState) -> Array:
+    """[J] potential plus kinetic energy of the front."""
+    return front.mechanical_energy(params, state.theta, state.omega)
+
+
+def initial_state(params: BenchParams | MachineParams, theta: Array | None = None) -> Any:
+    """At rest. A rig starts at tank pressure with the pump at full stroke; an excavator at
+    joint angles ``theta`` holding its load, the pump destroked at standby (margin above tank)."""
+    if isinstance(params, BenchParams):
+        return _bench_initial_state(params)
+    p_a, p_b = front.holding_pressures(params, theta)
+    zeros = jnp.zeros(3)
+    pump = params.ls.pump
+    return ExcavatorState(
+        theta=theta, omega=zeros, p_a=p_a, p_b=p_b,
+        p_sys=jnp.asarray(params.fluid.p_tank + params.ls.regulator.margin),
+        spool=zeros, alpha=jnp.asarray(0.0), rate=jnp.asarray(0.0),
+        alpha_set=jnp.asarray(pump.alpha_max), z=zeros,
+        speed=jnp.asarray(params.drive.speed_nominal),
+    )  # fmt: skip
+
+
+def outputs(params: BenchParams | MachineParams, state: Any) -> dict[str, Array]:
+    """Measured signals (timeseries columns, SI)."""
+    if isinstance(params, BenchParams):
+        return _bench_outputs(params, state)
+    fl, cyl, pump = params.fluid, params.cylinders, params.ls.pump
+    x, jac = front.geometry(params, state.theta)
+    v = jac * state.omega
+    fraction = state.alpha / pump.alpha_max
+    delivered = gear_pump(pump.hydraulics, fl, state.speed, state.p_sys, fraction).flow
+    port_a = state.p_a + hose_pressure_drop(fl, params.lines.work_lines_a, cyl.area_a * v)
+    port_b = state.p_b + hose_pressure_drop(fl, params.lines.work_lines_b, -cyl.area_b * v)
+    return {
+        "p_pump": state.p_sys + hose_pressure_drop(fl, params.lines.pump_line, delivered)[0],
+        "p_ls": _excavator_ls(params, state.spool, port_a, port_b, fl.p_tank),
+        "q_pump": delivered,
+        "alpha": fraction,
+        "x": x,
+        "v": v,
+        "p_a": state.p_a,
+        "p_b": state.p_b,
+        "q_a": cyl.area_a * v,
         "spool": state.spool,
     }

@@ -218,6 +218,7 @@ class MachineParams(eqx.Module):
     spools: SpoolValveParams
     makeup: MakeupParams
     lines: LineParams
+    ls: LsHardware  # pump, regulators and flow-sharing sections of the LS and EH circuits
 
 
 class KarnoppParams(eqx.Module):

@@ -11,17 +11,21 @@ the reason for the value; ``[calibrated]`` fitted by ``experiments/calibrate_jcb
 seed 004 Table 5 on ``jcmas_digging`` (never on ``jcmas_levelling``).
 """
 
+import equinox as eqx
 import numpy as np
 from jax import numpy as jnp
 
 from excavator_env.params.types import (
     CylinderParams,
     DriveParams,
+    FlowSharingParams,
     FluidParams,
     GearPumpParams,
     HoseParams,
+    KarnoppParams,
     LineParams,
     LinkageParams,
+    LsHardware,
     LuGreParams,
     MachineParams,
     MakeupParams,
@@ -57,6 +61,67 @@ def _hoses(diameter: list[float], length: list[float], zeta: list[float]) -> Hos
         zeta=jnp.array(zeta),
         # [estimate] 1-wire-braid hose, ~1 % volume growth per 10 MPa
         wall_modulus=jnp.full(len(diameter), 1.0e9),
+    )
+
+
+def _ls_hardware(spools: SpoolValveParams) -> LsHardware:
+    """LS and EH circuits sized for this machine [estimate]: a 12 cm^3/rev swash-plate pump that
+    matches the gear pumps' flow at the same drive speed, scaled from the MVP60-84 grey box of
+    ``bench_two_sections`` (torques with displacement, lengths with its cube root), and
+    flow-sharing sections with the PVG spools' metering (seed 004 Table 2)."""
+    from excavator_env.params.sets import bench_two_sections
+
+    big = bench_two_sections.parameters().ls
+    r = 12.0 / 84.0  # [-] displacement ratio
+    length = r ** (1.0 / 3.0)
+    radius = big.pump.pitch_radius * length
+    pump = eqx.tree_at(
+        lambda p: (
+            p.hydraulics.displacement, p.inertia, p.friction, p.piston_area, p.pitch_radius,
+            p.pivot_offset, p.spring_torque_full, p.spring_torque_zero, p.actuator_area,
+            p.actuator_arm, p.control_kv,
+        ),
+        big.pump,
+        (
+            12.0e-6,  # [m^3/rev] the gear pumps' 2 x 6 cm^3/rev [S:004 T1]
+            big.pump.inertia * r ** (5.0 / 3.0),  # mass ~ L^3, radius of gyration ~ L
+            KarnoppParams(
+                viscous=big.pump.friction.viscous * r, coulomb=big.pump.friction.coulomb * r,
+                static=big.pump.friction.static * r, stribeck=big.pump.friction.stribeck,
+                stick_rate=big.pump.friction.stick_rate,
+            ),
+            float(12.0e-6 / (9.0 * 2.0 * radius * np.tan(big.pump.alpha_max))),
+            radius,
+            0.9 * 2.0 * radius / np.pi,
+            big.pump.spring_torque_full * r,
+            big.pump.spring_torque_zero * r,
+            big.pump.actuator_area * length**2,
+            big.pump.actuator_arm * length,
+            big.pump.control_kv * r,
+        ),
+    )  # fmt: skip
+    cutoff = 17.0 * MPA  # [Pa] below the 18 MPa valve-block PRV [S:004 2.3]
+    return LsHardware(
+        pump=pump,
+        regulator=eqx.tree_at(lambda g: g.cutoff, big.regulator, cutoff),  # 2 MPa margin
+        eh=eqx.tree_at(lambda e: e.cutoff, big.eh, cutoff),
+        sections=FlowSharingParams(
+            kv_meter=spools.kv_pa,  # the PVG spools' metering [S:004 T2]
+            kv_out=spools.kv_at,
+            kv_compensator=jnp.full(3, kv_from_nominal(8.0 * LPM, 0.3 * MPA)),
+            preload=jnp.full(3, 0.3 * MPA),  # [Pa] [estimate] as the rig's sections
+            gradient=jnp.full(3, 0.1 * MPA),
+            deadband=spools.deadband,
+            leak_conductance=spools.leak_conductance,
+            time_constant=spools.time_constant,
+            rate=spools.rate,
+            ls_bleed=0.2 * LPM / (10.0 * MPA),  # [m^3/(s Pa)] [estimate] 0.2 l/min at 10 MPa
+        ),
+        relief=ReliefParams(
+            p_crack=jnp.array([18.0 * MPA + P_ATM]),  # [Pa] the valve-block PRV [S:004 2.3]
+            conductance=jnp.array([24.0 * LPM / (1.0 * MPA)]),
+            smoothing=0.1 * MPA,
+        ),
     )
 
 
@@ -205,6 +270,7 @@ def parameters(calibrated: dict[str, float] | None = None) -> MachineParams:
         speed_time_constant=0.05,  # [s] [estimate] closed speed loop of a 10 kW drive
     )
     return MachineParams(
+        ls=_ls_hardware(spools),
         fluid=fluid,
         orifice=OrificeParams(p_transition=0.05 * MPA),  # [Pa] [estimate] seed gives none
         linkage=linkage,

@@ -1,0 +1,87 @@
+"""The load-sensing circuit on jcb_micro: tracking, ledger, convergence, margin, and its input
+energy against the open-centre circuit on the same cycles."""
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from controllers import operator
+from excavator_env.circuits import load_sensing
+from excavator_env.cycles import get_cycle
+from excavator_env.cycles.jcmas import inverse_kinematics
+from excavator_env.energy import LEDGER_KEYS
+from excavator_env.rollout import simulate_cycle, simulate_open_loop
+from tests.conftest import CONTROL_DT, DEFAULT_SUBSTEPS
+
+CYCLES = ("jcmas_digging", "jcmas_levelling")
+LEDGER_CLOSURE = 0.005  # DESIGN.md section 4
+CONVERGENCE_REL, CONVERGENCE_FLOOR = 0.01, 0.01  # DESIGN.md section 3
+TRACKING_RMS, TRACKING_MAX = 0.03, 0.10  # DESIGN.md section 5
+MARGIN_RTOL = 0.05  # issue 3: margin within 5 % of its set point, plus the modelled droop
+
+
+@pytest.fixture(scope="module")
+def ls_runs(machine):
+    runs = {}
+    gains = operator.default_params(machine, "load_sensing")
+    for name in CYCLES:
+        cycle = get_cycle(name, machine, CONTROL_DT)
+        theta0 = jnp.asarray(inverse_kinematics(machine.linkage, cycle.waypoints[0]))
+        for n_sub in (DEFAULT_SUBSTEPS, 2 * DEFAULT_SUBSTEPS):
+            _, ledger, series = simulate_cycle(
+                load_sensing, machine, gains, jnp.asarray(cycle.x_ref), jnp.asarray(cycle.v_ref),
+                theta0, jnp.asarray(machine.drive.speed_nominal), CONTROL_DT, n_sub,
+            )  # fmt: skip
+            runs[(name, n_sub)] = (
+                cycle, {k: float(v) for k, v in ledger.items()}, np.asarray(series["x"])
+            )
+    return runs
+
+
+@pytest.mark.parametrize("name", CYCLES)
+def test_ledger_closes_and_converges(ls_runs, name):
+    _, coarse, _ = ls_runs[(name, DEFAULT_SUBSTEPS)]
+    _, fine, _ = ls_runs[(name, 2 * DEFAULT_SUBSTEPS)]
+    assert abs(coarse["residual"]) < LEDGER_CLOSURE * coarse["input"]
+    for key in LEDGER_KEYS:
+        if key == "residual":
+            continue
+        bound = CONVERGENCE_REL * max(abs(fine[key]), CONVERGENCE_FLOOR * fine["input"])
+        assert abs(coarse[key] - fine[key]) < bound, key
+
+
+@pytest.mark.parametrize("name", CYCLES)
+def test_operator_tracks_on_load_sensing(ls_runs, machine, name):
+    cycle, _, x = ls_runs[(name, DEFAULT_SUBSTEPS)]
+    stroke = np.asarray(machine.linkage.cylinder_stroke)
+    err = x - cycle.x_ref
+    assert np.all(np.sqrt(np.mean(err**2, axis=0)) <= TRACKING_RMS * stroke)
+    assert np.all(np.max(np.abs(err), axis=0) <= TRACKING_MAX * stroke)
+
+
+@pytest.mark.parametrize("name", CYCLES)
+def test_open_centre_takes_more_input_than_load_sensing(cycle_runs, ls_runs, name):
+    _, open_centre, _ = cycle_runs[(name, DEFAULT_SUBSTEPS)]
+    _, ls, _ = ls_runs[(name, DEFAULT_SUBSTEPS)]
+    assert open_centre["input"] > ls["input"]
+
+
+def test_margin_while_lifting_the_boom(machine):
+    """A steady boom lift: delivery minus LS within 5 % of the set margin plus the FC's band."""
+    cycle = get_cycle("jcmas_digging", machine, CONTROL_DT)
+    theta0 = jnp.asarray(inverse_kinematics(machine.linkage, cycle.waypoints[0]))
+    state0 = load_sensing.initial_state(machine, theta0)
+    n = 50  # 1 s; the last 0.4 s are steady
+    commands = load_sensing.Command(
+        spool=jnp.broadcast_to(jnp.array([0.5, 0.0, 0.0]), (n, 3)),
+        speed=jnp.full(n, machine.drive.speed_nominal),
+        displacement=jnp.ones(n),  # every command field carries the time axis
+    )
+    _, _, series = simulate_open_loop(
+        load_sensing, machine, state0, commands, CONTROL_DT / DEFAULT_SUBSTEPS, DEFAULT_SUBSTEPS
+    )
+    margin = np.asarray(series["p_pump"] - series["p_ls"])[-20:].mean()
+    reg, pump = machine.ls.regulator, machine.ls.pump
+    band = reg.margin_gradient * pump.underlap  # the FC's proportional band: its droop
+    assert abs(margin - reg.margin) <= MARGIN_RTOL * reg.margin + band
+    assert np.asarray(series["v"])[-20:, 0].mean() > 0.0
