@@ -33,7 +33,9 @@ def ls_runs(machine):
                 theta0, jnp.asarray(machine.drive.speed_nominal), CONTROL_DT, n_sub,
             )  # fmt: skip
             runs[(name, n_sub)] = (
-                cycle, {k: float(v) for k, v in ledger.items()}, np.asarray(series["x"])
+                cycle,
+                {k: float(v) for k, v in ledger.items()},
+                np.asarray(series["x"]),
             )
     return runs
 
