@@ -10,6 +10,7 @@ class Strategy:
     name: str
     circuit: str
     description: str
+    pump_law: str | None = None  # module in ``controllers`` that commands the pump, if any
 
 
 STRATEGIES: dict[str, Strategy] = {
@@ -19,4 +20,22 @@ STRATEGIES: dict[str, Strategy] = {
         description="gear pumps at constant drive speed into the PVG 32 open-centre group; "
         "the operator moves the spools",
     ),
+    "classic_load_sensing": Strategy(
+        name="classic_load_sensing",
+        circuit="load_sensing",
+        description="hydromechanical LS pump (FC margin, PC cut-off) into the flow-sharing "
+        "block; the operator moves the spools",
+    ),
+    "proportional_margin": Strategy(
+        name="proportional_margin",
+        circuit="electro_hydraulic",
+        description="electro-hydraulic pump, displacement from a proportional law on the "
+        "measured margin (controllers/pump_margin.py); the operator moves the spools",
+        pump_law="pump_margin",
+    ),
+}
+DEFAULT_STRATEGY = {
+    "open_centre": "fixed_pump_open_centre",
+    "load_sensing": "classic_load_sensing",
+    "electro_hydraulic": "proportional_margin",
 }

@@ -28,28 +28,41 @@ def _rollout(
     speed: Array,
     control_dt: float,
     advance: Callable,
+    pump_law: ModuleType | None = None,
+    pump_params: object = None,
 ) -> tuple[object, dict[str, Array], dict[str, Array]]:
-    """The closed loop; ``advance(plant, command)`` integrates one control interval."""
+    """The closed loop; ``advance(plant, command)`` integrates one control interval.
+
+    ``pump_law`` (an ``init``/``update`` module, e.g. :mod:`controllers.pump_margin`) sets the
+    displacement command from measured pressures where the circuit takes one.
+    """
     state0 = circuit.initial_state(machine, theta0)
 
     def interval(carry, ref):
-        plant, op_state, led = carry
+        plant, op_state, pump_state, led = carry
         x_target, v_target = ref
-        stroke = circuit.outputs(machine, plant)["x"]
+        measured = circuit.outputs(machine, plant)
         spool, op_state = operator.update(
-            operator_params, op_state, stroke, x_target, v_target, control_dt
+            operator_params, op_state, measured["x"], x_target, v_target, control_dt
         )
-        command = circuit.Command(spool=spool, speed=speed)
+        if pump_law is None:
+            command = circuit.Command(spool=spool, speed=speed)
+        else:
+            displacement, pump_state = pump_law.update(
+                pump_params, pump_state, measured["p_pump"], measured["p_ls"], control_dt
+            )
+            command = circuit.Command(spool=spool, speed=speed, displacement=displacement)
         plant, energies = advance(plant, command)
         record = {**circuit.outputs(machine, plant), "spool_cmd": spool, "ledger_step": energies}
-        return (plant, op_state, ledger_add(led, energies)), record
+        return (plant, op_state, pump_state, ledger_add(led, energies)), record
 
-    carry0 = (state0, operator.init(operator_params), ledger_init())
-    (final, _, led), series = jax.lax.scan(interval, carry0, (x_ref, v_ref))
+    pump_state0 = None if pump_law is None else pump_law.init(pump_params)
+    carry0 = (state0, operator.init(operator_params), pump_state0, ledger_init())
+    (final, _, _, led), series = jax.lax.scan(interval, carry0, (x_ref, v_ref))
     return final, led.total, series
 
 
-@partial(jax.jit, static_argnames=("circuit", "control_dt", "n_sub"))
+@partial(jax.jit, static_argnames=("circuit", "control_dt", "n_sub", "pump_law"))
 def simulate_cycle(
     circuit: ModuleType,
     machine: MachineParams,
@@ -60,6 +73,8 @@ def simulate_cycle(
     speed: Array,
     control_dt: float,
     n_sub: int,
+    pump_law: ModuleType | None = None,
+    pump_params: object = None,
 ) -> tuple[object, dict[str, Array], dict[str, Array]]:
     """Track the references ``x_ref``, ``v_ref`` (n_steps, 3) from rest at ``theta0``.
 
@@ -73,8 +88,9 @@ def simulate_cycle(
         return plant, energies
 
     return _rollout(
-        circuit, machine, operator_params, x_ref, v_ref, theta0, speed, control_dt, advance
-    )
+        circuit, machine, operator_params, x_ref, v_ref, theta0, speed, control_dt, advance,
+        pump_law, pump_params,
+    )  # fmt: skip
 
 
 @partial(jax.jit, static_argnames=("circuit", "control_dt"))

@@ -58,8 +58,8 @@ class RunConfig(BaseModel):
 
     model_config = STRICT
     machine: MachineSection = MachineSection()
-    circuit: str = "open_centre"
-    strategy: str = "fixed_pump_open_centre"
+    circuit: str = "open_centre"  # default: the strategy's circuit, else open_centre
+    strategy: str = "fixed_pump_open_centre"  # default: the circuit's default strategy
     cycle: str = "jcmas_digging"
     integrator: IntegratorSection = IntegratorSection()
     operator: OperatorSection = OperatorSection()
@@ -76,6 +76,23 @@ class RunConfig(BaseModel):
         if value not in known:
             raise ValueError(f"unknown {info.field_name} {value!r}; known: {sorted(known)}")
         return value
+
+    @model_validator(mode="before")
+    @classmethod
+    def _default_circuit_and_strategy(cls, data: Any) -> Any:
+        """A strategy names its circuit; a circuit alone gets its default strategy."""
+        from baselines import DEFAULT_STRATEGY, STRATEGIES
+
+        if not isinstance(data, dict):
+            return data
+        data = dict(data)
+        strategy, circuit = data.get("strategy"), data.get("circuit")
+        if circuit is None:
+            known = isinstance(strategy, str) and strategy in STRATEGIES
+            data["circuit"] = STRATEGIES[strategy].circuit if known else "open_centre"
+        if strategy is None and data["circuit"] in DEFAULT_STRATEGY:
+            data["strategy"] = DEFAULT_STRATEGY[data["circuit"]]
+        return data
 
     @model_validator(mode="after")
     def _strategy_matches_circuit(self) -> "RunConfig":

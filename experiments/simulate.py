@@ -13,7 +13,8 @@ import numpy as np
 from jax import numpy as jnp
 
 import excavator_env
-from controllers import operator
+from baselines import STRATEGIES
+from controllers import operator, pump_margin
 from excavator_env.circuits import get_circuit
 from excavator_env.cycles import Cycle, get_cycle
 from excavator_env.cycles.jcmas import inverse_kinematics
@@ -26,6 +27,7 @@ from experiments.config import RunConfig, apply_overrides, dump_config
 from experiments.plots import plot_power_distribution, plot_strokes
 
 RESULT_SCHEMA = "excavator-gym/result/v1"
+PUMP_LAWS = {"pump_margin": pump_margin}  # Strategy.pump_law -> init/update module
 
 
 @dataclass(frozen=True)
@@ -45,7 +47,7 @@ def build_machine(config: RunConfig) -> MachineParams:
 
 def operator_params(config: RunConfig, machine: MachineParams) -> operator.OperatorParams:
     """Default operator gains for the machine, with the config's gains where given."""
-    params = operator.default_params(machine)
+    params = operator.default_params(machine, config.circuit)
     if config.operator.gain is not None:
         params = eqx.tree_at(lambda p: p.gain, params, jnp.full(3, config.operator.gain))
     if config.operator.integral_gain is not None:
@@ -61,10 +63,13 @@ def run_simulation(config: RunConfig) -> Run:
     n_sub = n_substeps(control_dt, sim_dt)
     cycle = get_cycle(config.cycle, machine, control_dt)
     theta0 = jnp.asarray(inverse_kinematics(machine.linkage, cycle.waypoints[0]))
+    strategy = STRATEGIES[config.strategy]
+    pump_law = None if strategy.pump_law is None else PUMP_LAWS[strategy.pump_law]
+    pump_params = None if pump_law is None else pump_law.default_params(machine)
     _, ledger, series = simulate_cycle(
         get_circuit(config.circuit), machine, operator_params(config, machine),
         jnp.asarray(cycle.x_ref), jnp.asarray(cycle.v_ref), theta0,
-        jnp.asarray(machine.drive.speed_nominal), control_dt, n_sub,
+        jnp.asarray(machine.drive.speed_nominal), control_dt, n_sub, pump_law, pump_params,
     )  # fmt: skip
     host = jax.device_get(series)
     flat = {k: np.asarray(v) for k, v in host.items() if k != "ledger_step"}

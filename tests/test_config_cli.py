@@ -25,6 +25,8 @@ CSV_INTEGRATION_RTOL = 1e-5  # float32 energies written and re-summed in float64
         (["machine.params.cylinders.dead_volume_a=[-1e-4, 1e-4, 1e-4]"], "dead_volume_a"),
         (["machine.params.pav.no_such=1"], "pav.no_such"),
         (["machine.params.pav.margin=[1, 2]"], "pav.margin"),
+        (["strategy=classic_load_sensing", "circuit=open_centre"], "strategy"),
+        (["machine.params.lines.work_lines_a.diameter=[0, 0.006, 0.006]"], "diameter"),
     ],
 )
 def test_bad_input_names_the_field(capsys, overrides, field):
@@ -61,3 +63,8 @@ def test_simulate_writes_the_fixed_formats(tmp_path, capsys):
     for key in ("input", "pav", "valves"):
         integral = sum(float(r[f"power_{key}"]) for r in rows) * dt
         np.testing.assert_allclose(integral, record["energy_J"][key], rtol=CSV_INTEGRATION_RTOL)
+
+
+def test_a_strategy_picks_its_circuit_and_a_circuit_its_strategy():
+    assert load_config(None, ["strategy=proportional_margin"]).circuit == "electro_hydraulic"
+    assert load_config(None, ["circuit=load_sensing"]).strategy == "classic_load_sensing"

@@ -1,12 +1,12 @@
-"""The load-sensing circuit on jcb_micro: tracking, ledger, convergence, margin, and its input
-energy against the open-centre circuit on the same cycles."""
+"""The load-sensing and electro-hydraulic circuits on jcb_micro: tracking, ledger, convergence,
+margin, and input energy against the open-centre circuit on the same cycles."""
 
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from controllers import operator
-from excavator_env.circuits import load_sensing
+from controllers import operator, pump_margin
+from excavator_env.circuits import electro_hydraulic, load_sensing
 from excavator_env.cycles import get_cycle
 from excavator_env.cycles.jcmas import inverse_kinematics
 from excavator_env.energy import LEDGER_KEYS
@@ -14,6 +14,10 @@ from excavator_env.rollout import simulate_cycle, simulate_open_loop
 from tests.conftest import CONTROL_DT, DEFAULT_SUBSTEPS
 
 CYCLES = ("jcmas_digging", "jcmas_levelling")
+CIRCUITS = {
+    "load_sensing": (load_sensing, None),
+    "electro_hydraulic": (electro_hydraulic, pump_margin),
+}
 LEDGER_CLOSURE = 0.005  # DESIGN.md section 4
 CONVERGENCE_REL, CONVERGENCE_FLOOR = 0.01, 0.01  # DESIGN.md section 3
 TRACKING_RMS, TRACKING_MAX = 0.03, 0.10  # DESIGN.md section 5
@@ -22,28 +26,33 @@ MARGIN_RTOL = 0.05  # issue 3: margin within 5 % of its set point, plus the mode
 
 @pytest.fixture(scope="module")
 def ls_runs(machine):
+    """(circuit, cycle, substeps) -> (cycle, ledger, strokes)."""
     runs = {}
-    gains = operator.default_params(machine, "load_sensing")
-    for name in CYCLES:
-        cycle = get_cycle(name, machine, CONTROL_DT)
-        theta0 = jnp.asarray(inverse_kinematics(machine.linkage, cycle.waypoints[0]))
-        for n_sub in (DEFAULT_SUBSTEPS, 2 * DEFAULT_SUBSTEPS):
-            _, ledger, series = simulate_cycle(
-                load_sensing, machine, gains, jnp.asarray(cycle.x_ref), jnp.asarray(cycle.v_ref),
-                theta0, jnp.asarray(machine.drive.speed_nominal), CONTROL_DT, n_sub,
-            )  # fmt: skip
-            runs[(name, n_sub)] = (
-                cycle,
-                {k: float(v) for k, v in ledger.items()},
-                np.asarray(series["x"]),
-            )
+    for circuit_name, (circuit, pump_law) in CIRCUITS.items():
+        gains = operator.default_params(machine, circuit_name)
+        pump_params = None if pump_law is None else pump_law.default_params(machine)
+        for name in CYCLES:
+            cycle = get_cycle(name, machine, CONTROL_DT)
+            theta0 = jnp.asarray(inverse_kinematics(machine.linkage, cycle.waypoints[0]))
+            for n_sub in (DEFAULT_SUBSTEPS, 2 * DEFAULT_SUBSTEPS):
+                _, ledger, series = simulate_cycle(
+                    circuit, machine, gains, jnp.asarray(cycle.x_ref),
+                    jnp.asarray(cycle.v_ref), theta0, jnp.asarray(machine.drive.speed_nominal),
+                    CONTROL_DT, n_sub, pump_law, pump_params,
+                )  # fmt: skip
+                runs[(circuit_name, name, n_sub)] = (
+                    cycle,
+                    {k: float(v) for k, v in ledger.items()},
+                    np.asarray(series["x"]),
+                )
     return runs
 
 
+@pytest.mark.parametrize("circuit", CIRCUITS)
 @pytest.mark.parametrize("name", CYCLES)
-def test_ledger_closes_and_converges(ls_runs, name):
-    _, coarse, _ = ls_runs[(name, DEFAULT_SUBSTEPS)]
-    _, fine, _ = ls_runs[(name, 2 * DEFAULT_SUBSTEPS)]
+def test_ledger_closes_and_converges(ls_runs, circuit, name):
+    _, coarse, _ = ls_runs[(circuit, name, DEFAULT_SUBSTEPS)]
+    _, fine, _ = ls_runs[(circuit, name, 2 * DEFAULT_SUBSTEPS)]
     assert abs(coarse["residual"]) < LEDGER_CLOSURE * coarse["input"]
     for key in LEDGER_KEYS:
         if key == "residual":
@@ -52,9 +61,10 @@ def test_ledger_closes_and_converges(ls_runs, name):
         assert abs(coarse[key] - fine[key]) < bound, key
 
 
+@pytest.mark.parametrize("circuit", CIRCUITS)
 @pytest.mark.parametrize("name", CYCLES)
-def test_operator_tracks_on_load_sensing(ls_runs, machine, name):
-    cycle, _, x = ls_runs[(name, DEFAULT_SUBSTEPS)]
+def test_operator_tracks(ls_runs, machine, circuit, name):
+    cycle, _, x = ls_runs[(circuit, name, DEFAULT_SUBSTEPS)]
     stroke = np.asarray(machine.linkage.cylinder_stroke)
     err = x - cycle.x_ref
     assert np.all(np.sqrt(np.mean(err**2, axis=0)) <= TRACKING_RMS * stroke)
@@ -64,7 +74,7 @@ def test_operator_tracks_on_load_sensing(ls_runs, machine, name):
 @pytest.mark.parametrize("name", CYCLES)
 def test_open_centre_takes_more_input_than_load_sensing(cycle_runs, ls_runs, name):
     _, open_centre, _ = cycle_runs[(name, DEFAULT_SUBSTEPS)]
-    _, ls, _ = ls_runs[(name, DEFAULT_SUBSTEPS)]
+    _, ls, _ = ls_runs[("load_sensing", name, DEFAULT_SUBSTEPS)]
     assert open_centre["input"] > ls["input"]
 
 

@@ -2,9 +2,13 @@
 
 from types import ModuleType
 
-from excavator_env.circuits import open_centre
+from excavator_env.circuits import electro_hydraulic, load_sensing, open_centre
 
-CIRCUITS: dict[str, ModuleType] = {"open_centre": open_centre}
+CIRCUITS: dict[str, ModuleType] = {
+    "open_centre": open_centre,
+    "load_sensing": load_sensing,
+    "electro_hydraulic": electro_hydraulic,
+}
 
 
 def get_circuit(name: str) -> ModuleType:

@@ -102,7 +102,9 @@ def parameters() -> BenchParams:
     eh = EhActuatorParams(
         time_constant=0.016,  # [s] [estimate] 10 Hz set-point bandwidth of an EH pump
         rate=10.0,  # [1/s] [estimate] full stroke in 0.1 s
-        angle_band=0.02 * 0.31,  # [rad] [estimate] 2 % angle error fully opens the valve
+        # [rad] [estimate] a 10 % angle error fully opens the valve: a tighter loop hunts in
+        # stick-slip against the plate's 48 N m break-away (seed 003 Table 1)
+        angle_band=0.1 * 0.31,
         cutoff=28.0 * MPA,  # [Pa] [estimate] same cut-off as the LS pump
         cutoff_gradient=1.0 * MPA,
     )
