@@ -1,11 +1,12 @@
-"""Random spool inputs over the whole range, 1,000 episodes in one batched, compiled run."""
+"""Random spool (and displacement) inputs over the whole range, 1,000 episodes per circuit in one
+batched, compiled run each."""
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from excavator_env.circuits import open_centre
+from excavator_env.circuits import CIRCUITS
 from excavator_env.cycles import get_cycle
 from excavator_env.cycles.jcmas import inverse_kinematics
 from excavator_env.integrate import hold_substeps
@@ -20,23 +21,25 @@ RELIEF_TOLERANCE = 1.0e6  # [Pa]
 LEDGER_CLOSURE = 0.005  # |residual| / input, as on the cycles
 
 
-@pytest.fixture(scope="module")
-def random_episodes(machine):
+@pytest.fixture(scope="module", params=sorted(CIRCUITS))
+def random_episodes(machine, request):
+    circuit = CIRCUITS[request.param]
     cycle = get_cycle("jcmas_digging", machine, 0.02)
     theta0 = jnp.asarray(inverse_kinematics(machine.linkage, cycle.waypoints[0]))
-    state0 = open_centre.initial_state(machine, theta0)
+    state0 = circuit.initial_state(machine, theta0)
     speed = jnp.asarray(machine.drive.speed_nominal)
 
     def episode(key):
-        commands = jax.random.uniform(key, (N_INTERVALS // HOLD, 3), minval=-1.0, maxval=1.0)
+        # spools in [-1, 1] and, as a fourth entry, a displacement command in [0, 1]
+        commands = jax.random.uniform(key, (N_INTERVALS // HOLD, 4), minval=-1.0, maxval=1.0)
         commands = jnp.repeat(commands, HOLD, axis=0)
 
-        def interval(carry, spool):
+        def interval(carry, command_row):
             state, totals = carry
-            command = open_centre.Command(spool=spool, speed=speed)
-            state, energies, _ = hold_substeps(
-                open_centre.step, machine, state, command, SIM_DT, 10
-            )
+            command = circuit.Command(spool=command_row[:3], speed=speed)
+            if request.param == "electro_hydraulic":
+                command = command._replace(displacement=0.5 * (command_row[3] + 1.0))
+            state, energies, _ = hold_substeps(circuit.step, machine, state, command, SIM_DT, 10)
             totals = {k: totals[k] + energies[k] for k in totals}
             low = jnp.minimum(jnp.min(state.p_a), jnp.min(state.p_b))
             return (state, totals), (low, state.p_sys)
@@ -49,7 +52,9 @@ def random_episodes(machine):
         return finite, jnp.min(low), jnp.max(p_sys), totals["input"], totals["residual"]
 
     keys = jax.random.split(jax.random.key(0), N_EPISODES)
-    return [np.asarray(x) for x in jax.jit(jax.vmap(episode))(keys)]
+    relief = machine.relief if request.param == "open_centre" else machine.ls.relief
+    outcome = [np.asarray(x) for x in jax.jit(jax.vmap(episode))(keys)]
+    return [*outcome, float(np.min(np.asarray(relief.p_crack)))]  # the lowest setting limits
 
 
 def test_no_nan_or_inf(random_episodes):
@@ -60,11 +65,10 @@ def test_no_pressure_below_vapour(random_episodes, machine):
     assert np.min(random_episodes[1]) >= machine.fluid.p_vapour
 
 
-def test_gallery_stays_under_relief_setting(random_episodes, machine):
-    limit = float(np.max(np.asarray(machine.relief.p_crack)[0])) + RELIEF_TOLERANCE
-    assert np.max(random_episodes[2]) <= limit
+def test_gallery_stays_under_relief_setting(random_episodes):
+    assert np.max(random_episodes[2]) <= random_episodes[5] + RELIEF_TOLERANCE
 
 
 def test_ledger_closes_under_random_inputs(random_episodes):
-    _, _, _, energy_in, residual = random_episodes
+    _, _, _, energy_in, residual, _ = random_episodes
     assert np.max(np.abs(residual) / energy_in) < LEDGER_CLOSURE
