@@ -70,6 +70,17 @@ def generalised_forces(
     )
 
 
+def solve_3x3(a: Array, b: Array) -> Array:
+    """``a^-1 b`` for one 3x3 system by its adjugate (Cramer's rule).
+
+    The front's mass matrices are symmetric positive definite and well conditioned; the closed
+    form is exact to rounding and, batched, about a quarter of the plant step's cost cheaper than
+    an LU factorisation (benchmarks/plant_speed.py).
+    """
+    c0, c1, c2 = jnp.cross(a[1], a[2]), jnp.cross(a[2], a[0]), jnp.cross(a[0], a[1])
+    return (c0 * b[0] + c1 * b[1] + c2 * b[2]) / jnp.dot(a[0], c0)
+
+
 class FrontStep(NamedTuple):
     theta: Array  # [rad]
     omega: Array  # [rad/s]
@@ -101,7 +112,7 @@ def advance(
     rod_force_explicit = cylinder.piston_force(cyl, fl, p_a, p_b) - f_friction_explicit - f_spring
     gen = generalised_forces(params, theta, omega, rod_force_explicit, jac)
     mass = linkage.mass_matrix(lk, theta)
-    omega_new = jnp.linalg.solve(mass + dt * jnp.diag(jac * jac * damping), mass @ omega + dt * gen)
+    omega_new = solve_3x3(mass + dt * jnp.diag(jac * jac * damping), mass @ omega + dt * gen)
     theta_new = theta + dt * omega_new
     v_new = jac * omega_new
     friction_power = (f_friction_explicit + f_spring + damping * v_new) * v_new
@@ -130,6 +141,6 @@ def rates(
     f_end = cylinder.end_stop_force(cyl, x, v, lk.cylinder_stroke)
     rod_force = cylinder.piston_force(cyl, fl, p_a, p_b) - f_friction - f_end
     gen = generalised_forces(params, theta, omega, rod_force, jac)
-    d_omega = jnp.linalg.solve(linkage.mass_matrix(lk, theta), gen)
+    d_omega = solve_3x3(linkage.mass_matrix(lk, theta), gen)
     _, _, leak_loss = cylinder.leakage(cyl, fl, p_a, p_b)
     return d_omega, z_dot, jnp.sum((f_friction + f_end) * v + leak_loss)
