@@ -8,6 +8,7 @@ from collections.abc import Callable
 from functools import partial
 from types import ModuleType
 
+import equinox as eqx
 import jax
 from jax import Array
 from jax import numpy as jnp
@@ -154,3 +155,20 @@ def simulate_open_loop(
 
     (final, led), series = jax.lax.scan(interval, (state0, ledger_init()), commands)
     return final, led.total, series
+
+
+def simulate_bench_cycle(
+    circuit: ModuleType, rig: object, cycle: object, n_sub: int, displacement: float = 1.0
+) -> tuple[object, dict[str, Array], dict[str, Array]]:
+    """Run a rig cycle (:class:`excavator_env.cycles.bench.BenchCycle`) open loop: the rig's
+    regulator set to the cycle's margin, its pump at the cycle's speed, a constant EH
+    displacement command; returns what :func:`simulate_open_loop` returns."""
+    params = eqx.tree_at(lambda p: p.ls.regulator.margin, rig, cycle.margin)
+    state0 = eqx.tree_at(lambda s: s.speed, circuit.initial_state(params), jnp.asarray(cycle.speed))
+    commands = circuit.Command(
+        spool=jnp.asarray(cycle.spool),
+        speed=jnp.full(cycle.n_steps, cycle.speed),
+        displacement=jnp.full(cycle.n_steps, displacement),
+        load_pressure=jnp.asarray(cycle.load_pressure),
+    )
+    return simulate_open_loop(circuit, params, state0, commands, cycle.control_dt / n_sub, n_sub)

@@ -9,15 +9,13 @@ docs/load_sensing.md quotes (margins, flow changes, flow-sharing ratio).
 import argparse
 import os
 
-import equinox as eqx
-import jax.numpy as jnp
 import matplotlib
 import numpy as np
 
 from excavator_env.circuits import load_sensing
 from excavator_env.cycles.bench import BENCH_CYCLES, get_bench_cycle
 from excavator_env.params.sets import bench_two_sections
-from excavator_env.rollout import simulate_open_loop
+from excavator_env.rollout import simulate_bench_cycle
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
@@ -27,21 +25,8 @@ CONTROL_DT, N_SUB = 0.02, 10  # [s], substeps: the default 2 ms physics step
 
 def run(name: str) -> tuple[object, dict[str, np.ndarray]]:
     """The rig cycle ``name`` on the LS pump; returns the cycle and its timeseries."""
-    rig = bench_two_sections.parameters()
     cycle = get_bench_cycle(name, CONTROL_DT)
-    params = eqx.tree_at(lambda p: p.ls.regulator.margin, rig, cycle.margin)
-    state0 = eqx.tree_at(
-        lambda s: s.speed, load_sensing.initial_state(params), jnp.asarray(cycle.speed)
-    )
-    commands = load_sensing.Command(
-        spool=jnp.asarray(cycle.spool),
-        speed=jnp.full(cycle.n_steps, cycle.speed),
-        displacement=jnp.ones(cycle.n_steps),
-        load_pressure=jnp.asarray(cycle.load_pressure),
-    )
-    _, _, series = simulate_open_loop(
-        load_sensing, params, state0, commands, CONTROL_DT / N_SUB, N_SUB
-    )
+    _, _, series = simulate_bench_cycle(load_sensing, bench_two_sections.parameters(), cycle, N_SUB)
     return cycle, {k: np.asarray(v) for k, v in series.items() if k != "state"}
 
 

@@ -1,7 +1,6 @@
 """Load sensing and EH pump on the seed 001 rig: margin, LS property, flow sharing, cut-off,
 swash-plate settling and stick, ledger closure and convergence on both rig cycles."""
 
-import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -9,10 +8,10 @@ import pytest
 
 from excavator_env.circuits import electro_hydraulic, load_sensing
 from excavator_env.cycles.bench import BENCH_CYCLES, MPA, RPM, get_bench_cycle
-from excavator_env.energy import LEDGER_KEYS
 from excavator_env.params.sets import bench_two_sections
 from excavator_env.plant import swash_pump
-from excavator_env.rollout import simulate_open_loop
+from excavator_env.rollout import simulate_bench_cycle, simulate_open_loop
+from tests.conftest import assert_ledgers_agree
 
 CONTROL_DT = 0.02  # [s]
 N_SUB = 10  # sim_dt = 2 ms
@@ -23,7 +22,6 @@ SHARING_RTOL = 0.05  # issue 3: flow ratio equals metering-area ratio within 5 %
 CUTOFF_ATOL = 0.3 * MPA  # PC spring gradient x underlap (0.1 MPa) plus the pressure torque's pull
 SETTLED_RATE = 1e-4  # [rad] spread of the swash angle over the last second: no oscillation
 LEDGER_CLOSURE = 0.005  # DESIGN.md section 4
-CONVERGENCE_REL, CONVERGENCE_FLOOR = 0.01, 0.01  # DESIGN.md section 3
 
 SCENARIO_STEPS = 150  # 3 s each, the last second is steady
 # (spool 1, spool 2, load 1 [MPa], load 2 [MPa]): base and +5 MPa on the lower load, both roles;
@@ -126,19 +124,7 @@ def test_swash_plate_settles_and_sticks(rig, steady):
 
 def _cycle_run(rig, circuit, name, n_sub, displacement=1.0):
     cycle = get_bench_cycle(name, CONTROL_DT)
-    params = eqx.tree_at(lambda p: p.ls.regulator.margin, rig, cycle.margin)
-    state0 = eqx.tree_at(
-        lambda s: s.speed, load_sensing.initial_state(params), jnp.asarray(cycle.speed)
-    )
-    commands = load_sensing.Command(
-        spool=jnp.asarray(cycle.spool),
-        load_pressure=jnp.asarray(cycle.load_pressure),
-        displacement=jnp.full(cycle.n_steps, displacement),
-        speed=jnp.full(cycle.n_steps, cycle.speed),
-    )
-    _, ledger, series = simulate_open_loop(
-        circuit, params, state0, commands, CONTROL_DT / n_sub, n_sub
-    )
+    _, ledger, series = simulate_bench_cycle(circuit, rig, cycle, n_sub, displacement)
     return cycle, {k: float(v) for k, v in ledger.items()}, jax.tree.map(np.asarray, series)
 
 
@@ -160,8 +146,4 @@ def test_rig_ledger_closes_and_converges(rig, circuit, name):
     _, coarse, _ = _cycle_run(rig, circuit, name, N_SUB, displacement=0.8)
     _, fine, _ = _cycle_run(rig, circuit, name, 2 * N_SUB, displacement=0.8)
     assert abs(coarse["residual"]) < LEDGER_CLOSURE * coarse["input"]
-    for key in LEDGER_KEYS:
-        if key == "residual":
-            continue
-        bound = CONVERGENCE_REL * max(abs(fine[key]), CONVERGENCE_FLOOR * fine["input"])
-        assert abs(coarse[key] - fine[key]) < bound, key
+    assert_ledgers_agree(coarse, fine)

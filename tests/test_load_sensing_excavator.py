@@ -9,9 +9,8 @@ from controllers import operator, pump_margin
 from excavator_env.circuits import electro_hydraulic, load_sensing
 from excavator_env.cycles import get_cycle
 from excavator_env.cycles.jcmas import inverse_kinematics
-from excavator_env.energy import LEDGER_KEYS
 from excavator_env.rollout import simulate_cycle, simulate_open_loop
-from tests.conftest import CONTROL_DT, DEFAULT_SUBSTEPS
+from tests.conftest import CONTROL_DT, DEFAULT_SUBSTEPS, assert_ledgers_agree
 
 CYCLES = ("jcmas_digging", "jcmas_levelling")
 CIRCUITS = {
@@ -19,7 +18,6 @@ CIRCUITS = {
     "electro_hydraulic": (electro_hydraulic, pump_margin),
 }
 LEDGER_CLOSURE = 0.005  # DESIGN.md section 4
-CONVERGENCE_REL, CONVERGENCE_FLOOR = 0.01, 0.01  # DESIGN.md section 3
 TRACKING_RMS, TRACKING_MAX = 0.03, 0.10  # DESIGN.md section 5
 MARGIN_RTOL = 0.05  # issue 3: margin within 5 % of its set point, plus the modelled droop
 
@@ -54,11 +52,7 @@ def test_ledger_closes_and_converges(ls_runs, circuit, name):
     _, coarse, _ = ls_runs[(circuit, name, DEFAULT_SUBSTEPS)]
     _, fine, _ = ls_runs[(circuit, name, 2 * DEFAULT_SUBSTEPS)]
     assert abs(coarse["residual"]) < LEDGER_CLOSURE * coarse["input"]
-    for key in LEDGER_KEYS:
-        if key == "residual":
-            continue
-        bound = CONVERGENCE_REL * max(abs(fine[key]), CONVERGENCE_FLOOR * fine["input"])
-        assert abs(coarse[key] - fine[key]) < bound, key
+    assert_ledgers_agree(coarse, fine)
 
 
 @pytest.mark.parametrize("circuit", CIRCUITS)

@@ -3,13 +3,10 @@
 import numpy as np
 import pytest
 
-from excavator_env.energy import LEDGER_KEYS
-from tests.conftest import DEFAULT_SUBSTEPS, run_cycle
+from tests.conftest import DEFAULT_SUBSTEPS, assert_ledgers_agree, run_cycle
 
 CYCLES = ("jcmas_digging", "jcmas_levelling")
 LEDGER_CLOSURE = 0.005  # |residual| / input: DESIGN.md section 4 / issue acceptance
-CONVERGENCE_REL = 0.01  # DESIGN.md section 3: 1 % of max(|E_k|, floor)
-CONVERGENCE_FLOOR = 0.01  # DESIGN.md section 3: the floor is 1 % of input
 TRACKING_RMS = 0.03  # DESIGN.md section 5: RMS <= 3 % of stroke
 TRACKING_MAX = 0.10  # DESIGN.md section 5: max <= 10 % of stroke
 TABLE5_INPUT = 28936.0  # [J] seed 004 Table 5, total input of the digging cycle
@@ -35,11 +32,7 @@ def test_ledger_closes(cycle_runs, name):
 def test_halving_sim_dt_converges(cycle_runs, name):
     _, coarse, _ = cycle_runs[(name, DEFAULT_SUBSTEPS)]
     _, fine, _ = cycle_runs[(name, 2 * DEFAULT_SUBSTEPS)]
-    for key in LEDGER_KEYS:
-        if key == "residual":
-            continue
-        bound = CONVERGENCE_REL * max(abs(fine[key]), CONVERGENCE_FLOOR * fine["input"])
-        assert abs(coarse[key] - fine[key]) < bound, key
+    assert_ledgers_agree(coarse, fine)
 
 
 @pytest.mark.parametrize("name", CYCLES)

@@ -12,13 +12,10 @@ from controllers import operator
 from excavator_env.circuits import open_centre
 from excavator_env.cycles import get_cycle
 from excavator_env.cycles.jcmas import inverse_kinematics
-from excavator_env.energy import LEDGER_KEYS
 from excavator_env.rollout import as_float64, reference_cycle
-from tests.conftest import CONTROL_DT, DEFAULT_SUBSTEPS
+from tests.conftest import CONTROL_DT, DEFAULT_SUBSTEPS, assert_ledgers_agree
 
 CYCLES = ("jcmas_digging", "jcmas_levelling")
-AGREEMENT_REL = 0.01  # DESIGN.md section 3: 1 % of max(|E_k|, floor), as for convergence
-AGREEMENT_FLOOR = 0.01  # DESIGN.md section 3: the floor is 1 % of input
 REFERENCE_CLOSURE = 0.005  # |residual| / input, as for the fixed-step ledger
 
 
@@ -44,8 +41,4 @@ def test_fixed_step_agrees_with_the_adaptive_reference(cycle_runs, reference_run
     _, fixed, _ = cycle_runs[(name, DEFAULT_SUBSTEPS)]
     reference = reference_runs[name]
     assert abs(reference["residual"]) < REFERENCE_CLOSURE * reference["input"]
-    for key in LEDGER_KEYS:
-        if key == "residual":
-            continue
-        bound = AGREEMENT_REL * max(abs(reference[key]), AGREEMENT_FLOOR * reference["input"])
-        assert abs(fixed[key] - reference[key]) < bound, (key, fixed[key], reference[key])
+    assert_ledgers_agree(fixed, reference)
