@@ -20,7 +20,8 @@ LS_PROPERTY_MAX = 0.03  # issue 3: a 5 MPa load step moves a section's flow by <
 DROOP_SLACK = 0.2  # the compensator-droop prediction is first order in its spring gradient
 SHARING_RTOL = 0.05  # issue 3: flow ratio equals metering-area ratio within 5 %
 CUTOFF_ATOL = 0.3 * MPA  # PC spring gradient x underlap (0.1 MPa) plus the pressure torque's pull
-SETTLED_RATE = 1e-4  # [rad] spread of the swash angle over the last second: no oscillation
+SETTLED_SPREAD = 1e-4  # [rad] spread of the swash angle over the last second: no oscillation
+FLOW_CHANGE_FLOOR = 1e-4  # [-] float32 resolution of a flow ratio from second-long means
 LEDGER_CLOSURE = 0.005  # DESIGN.md section 4
 
 SCENARIO_STEPS = 150  # 3 s each, the last second is steady
@@ -103,7 +104,7 @@ def test_ls_property_a_load_step_barely_moves_a_sections_flow(rig, steady):
         p_c = _last(steady, "p_intermediate", base)[lower]
         p_sys = float(steady["state"].p_sys[base, -1])
         predicted = 0.5 * float(block.gradient[lower]) * abs(o1 - o0) / (p_sys - p_c)
-        assert change <= predicted * (1.0 + DROOP_SLACK) + 1e-4, (change, predicted)
+        assert change <= predicted * (1.0 + DROOP_SLACK) + FLOW_CHANGE_FLOOR, (change, predicted)
 
 
 def test_pressure_cutoff_holds_against_a_blocked_load(rig, steady):
@@ -117,7 +118,7 @@ def test_pressure_cutoff_holds_against_a_blocked_load(rig, steady):
 def test_swash_plate_settles_and_sticks(rig, steady):
     for case in range(4):
         alpha = steady["state"].alpha[case]
-        assert np.ptp(alpha[-50:]) < SETTLED_RATE
+        assert np.ptp(alpha[-50:]) < SETTLED_SPREAD
         # in steady state the plate is held by stiction: its rate is exactly zero
         assert np.all(steady["state"].rate[case, -50:] == 0.0)
 

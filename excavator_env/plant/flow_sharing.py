@@ -19,6 +19,8 @@ from excavator_env.plant.orifice import orifice_flow
 from excavator_env.plant.smooth import ramp01
 
 _FIXED_POINT_ITERATIONS = 3  # the spring gradient is a small share of the drop: contracts fast
+_FLOW_FLOOR = 1e-12  # [m^3/s] a shut compensator's unit flow, so its opening stays finite
+_KV_FLOOR = 1e-30  # [m^3/(s sqrt(Pa))] a shut spool, whose series flow is zero anyway
 
 
 class SectionFlow(NamedTuple):
@@ -57,14 +59,14 @@ def section_flow(
     o = jnp.full_like(p_port, 0.5)
     for _ in range(_FIXED_POINT_ITERATIONS):
         q = orifice(km, p_pump - p_c)
-        o = jnp.clip(q / jnp.maximum(orifice(kc, p_c - p_port), 1e-12), 0.0, 1.0)
+        o = jnp.clip(q / jnp.maximum(orifice(kc, p_c - p_port), _FLOW_FLOOR), 0.0, 1.0)
         p_c = p_ls + block.preload + block.gradient * (1.0 - o)
     regulating = o < 1.0
     q_reg = orifice(km, p_pump - p_c)
     # fully open: metering edge and open compensator in series, p_c between them
     series = km * kc / jnp.sqrt(km**2 + kc**2)
     q_open = orifice(series, p_pump - p_port)
-    p_c_open = p_pump - (q_open / jnp.maximum(km, 1e-30)) ** 2
+    p_c_open = p_pump - (q_open / jnp.maximum(km, _KV_FLOOR)) ** 2
     return SectionFlow(
         flow=jnp.where(regulating, q_reg, q_open),
         p_intermediate=jnp.where(regulating, p_c, jnp.maximum(p_c_open, p_port)),

@@ -24,6 +24,8 @@ from excavator_env.params.types import (
     SwashPumpParams,
 )
 
+_ROOT_FLOOR = 1.0  # [Pa] keeps d sqrt(p)/dp finite at zero delivery pressure
+
 
 def pressure_torque(pump: SwashPumpParams, p_gauge: Array, alpha: Array) -> tuple[Array, Array]:
     """[N m] mean torque of the pressurised pistons on the plate (> 0 strokes), and d/dp.
@@ -67,8 +69,9 @@ def control_flow(pump: SwashPumpParams, travel: Array, p_gauge: Array) -> tuple[
     a_in = jnp.clip((travel + u) / (1.0 + u), 0.0, 1.0)
     a_out = jnp.clip((u - travel) / (1.0 + u), 0.0, 1.0)
     # two orifices in series: q = K sqrt(dp) with 1/K^2 = 1/K_in^2 + 1/K_out^2
-    kv = pump.control_kv * a_in * a_out / jnp.sqrt(a_in**2 + a_out**2 + 1e-30)
-    root = jnp.sqrt(jnp.maximum(p_gauge, 0.0) + 1.0)
+    # with an underlap the two edges are never shut together, so the sum is never zero
+    kv = pump.control_kv * a_in * a_out / jnp.sqrt(a_in**2 + a_out**2)
+    root = jnp.sqrt(jnp.maximum(p_gauge, 0.0) + _ROOT_FLOOR)
     return kv * root, 0.5 * kv / root
 
 

@@ -8,6 +8,7 @@ from excavator_env.params.sets import bench_two_sections
 from excavator_env.plant import flow_sharing, swash_pump
 
 AVERAGE_RTOL = 1e-4  # numerical average over 20,000 piston angles vs the closed form
+SLOPE_RTOL = 1e-2  # central differences on a 0.001 grid against the analytic slope
 SHARING_RTOL = 0.05  # the compensators' 0.1 MPa spring gradient over a ~1.7 MPa metering drop
 LOAD_INDEPENDENCE = 0.01  # a 7 MPa load rise on a compensated section: the spring's droop only
 
@@ -36,7 +37,7 @@ def test_control_divider_spans_vent_to_delivery_with_a_consistent_slope():
     assert np.all(np.diff(np.asarray(fraction)) >= 0.0)
     numeric = np.gradient(np.asarray(fraction), np.asarray(travel))
     inside = np.abs(np.asarray(travel)) < 0.9 * pump.underlap
-    np.testing.assert_allclose(np.asarray(slope)[inside], numeric[inside], rtol=1e-2)
+    np.testing.assert_allclose(np.asarray(slope)[inside], numeric[inside], rtol=SLOPE_RTOL)
 
 
 def test_compensated_sections_share_flow_by_opening_whatever_their_loads():

@@ -15,6 +15,7 @@ import equinox as eqx
 import numpy as np
 from jax import numpy as jnp
 
+from excavator_env.params.sets import bench_two_sections
 from excavator_env.params.types import (
     CylinderParams,
     DriveParams,
@@ -69,8 +70,6 @@ def _ls_hardware(spools: SpoolValveParams) -> LsHardware:
     matches the gear pumps' flow at the same drive speed, scaled from the MVP60-84 grey box of
     ``bench_two_sections`` (torques with displacement, lengths with its cube root), and
     flow-sharing sections with the PVG spools' metering (seed 004 Table 2)."""
-    from excavator_env.params.sets import bench_two_sections
-
     big = bench_two_sections.parameters().ls
     r = 12.0 / 84.0  # [-] displacement ratio
     length = r ** (1.0 / 3.0)
