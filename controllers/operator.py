@@ -54,9 +54,13 @@ def default_params(machine: MachineParams, circuit: str = "open_centre") -> Oper
         drop = margin - block.preload - 0.5 * block.gradient
         flow_per_opening = block.kv_meter * jnp.sqrt(drop)
     open_range = 1.0 - deadband
+    # full spool at 25 mm of error on the micro class (tuned on tracking, not energy). A larger
+    # machine keeps the loop's crossover (gain x full-spool speed, ~2 rad/s) with gain / scale^2,
+    # as its full-spool speeds grow about so: at gain / scale, casoli_9t's boom hunted on lowering
+    gain = 40.0 / machine.duty.length_scale**2  # [1/m]
     return OperatorParams(
-        gain=jnp.full(3, 40.0),  # [1/m] full spool at 25 mm error: tuned on tracking, not energy
-        integral_gain=jnp.full(3, 40.0),  # [1/(m s)]
+        gain=jnp.full(3, gain),
+        integral_gain=jnp.full(3, gain),  # [1/(m s)]
         feedforward_extend=open_range * cyl.area_a / flow_per_opening,
         feedforward_retract=open_range * cyl.area_b / flow_per_opening,
         deadband=first_edge,
@@ -87,5 +91,8 @@ def update(
         params.feedforward_retract * velocity_ref,
     )
     u = feedforward + params.gain * error + params.integral_gain * integral
-    spool = u + params.deadband * jnp.tanh(u / params.deadband_width)
+    # the overlap is jumped only while the reference moves: holding a pose, the operator leaves
+    # the lever in its overlap (a hold deadzone) instead of hunting across it
+    moving = velocity_ref != 0.0
+    spool = u + jnp.where(moving, params.deadband * jnp.tanh(u / params.deadband_width), 0.0)
     return jnp.clip(spool, -1.0, 1.0), OperatorState(integral=integral)

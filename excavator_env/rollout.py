@@ -7,6 +7,7 @@ argument, so ``jax.vmap`` over machine params gives a batch of machines in one c
 from collections.abc import Callable
 from functools import partial
 from types import ModuleType
+from typing import NamedTuple
 
 import equinox as eqx
 import jax
@@ -19,12 +20,33 @@ from excavator_env.integrate import hold_substeps, reference_interval
 from excavator_env.params.types import MachineParams
 
 
+class _SpoolSource(NamedTuple):
+    """Where a rollout's spool commands come from: ``update(state, strokes, ref)``."""
+
+    state0: object
+    update: Callable
+
+
+def _operator_source(operator_params: operator.OperatorParams, control_dt: float) -> _SpoolSource:
+    """The tracking operator: references ``(x_ref, v_ref)`` in, spool commands out."""
+
+    def update(op_state, strokes, ref):
+        x_target, v_target = ref
+        return operator.update(operator_params, op_state, strokes, x_target, v_target, control_dt)
+
+    return _SpoolSource(operator.init(operator_params), update)
+
+
+def _playback_source() -> _SpoolSource:
+    """An open-loop spool schedule: the reference is the command."""
+    return _SpoolSource(None, lambda op_state, strokes, spool: (spool, op_state))
+
+
 def _rollout(
     circuit: ModuleType,
     machine: MachineParams,
-    operator_params: operator.OperatorParams,
-    x_ref: Array,
-    v_ref: Array,
+    source: _SpoolSource,
+    refs: object,
     theta0: Array,
     speed: Array,
     control_dt: float,
@@ -32,20 +54,18 @@ def _rollout(
     pump_law: ModuleType | None = None,
     pump_params: object = None,
 ) -> tuple[object, dict[str, Array], dict[str, Array]]:
-    """The closed loop; ``advance(plant, command)`` integrates one control interval.
+    """The loop over control intervals; ``advance(plant, command)`` integrates one of them.
 
-    ``pump_law`` (an ``init``/``update`` module, e.g. :mod:`controllers.pump_margin`) sets the
-    displacement command from measured pressures where the circuit takes one.
+    ``refs`` (leading axis ``n_steps``) feeds the spool ``source``; ``pump_law`` (an
+    ``init``/``update`` module, e.g. :mod:`controllers.pump_margin`) sets the displacement
+    command from measured pressures where the circuit takes one.
     """
     state0 = circuit.initial_state(machine, theta0)
 
     def interval(carry, ref):
         plant, op_state, pump_state, led = carry
-        x_target, v_target = ref
         measured = circuit.outputs(machine, plant)
-        spool, op_state = operator.update(
-            operator_params, op_state, measured["x"], x_target, v_target, control_dt
-        )
+        spool, op_state = source.update(op_state, measured["x"], ref)
         if pump_law is None:
             command = circuit.Command(spool=spool, speed=speed)
         else:
@@ -58,9 +78,20 @@ def _rollout(
         return (plant, op_state, pump_state, ledger_add(led, energies)), record
 
     pump_state0 = None if pump_law is None else pump_law.init(pump_params)
-    carry0 = (state0, operator.init(operator_params), pump_state0, ledger_init())
-    (final, _, _, led), series = jax.lax.scan(interval, carry0, (x_ref, v_ref))
+    carry0 = (state0, source.state0, pump_state0, ledger_init())
+    (final, _, _, led), series = jax.lax.scan(interval, carry0, refs)
     return final, led.total, series
+
+
+def _substeps(circuit: ModuleType, machine: MachineParams, control_dt: float, n_sub: int):
+    """``advance`` of :func:`_rollout` by ``n_sub`` fixed plant steps."""
+    sim_dt = control_dt / n_sub
+
+    def advance(plant, command):
+        plant, energies, _ = hold_substeps(circuit.step, machine, plant, command, sim_dt, n_sub)
+        return plant, energies
+
+    return advance
 
 
 @partial(jax.jit, static_argnames=("circuit", "control_dt", "n_sub", "pump_law"))
@@ -82,15 +113,29 @@ def simulate_cycle(
     Returns the final plant state, the cycle's ledger [J] and a timeseries dict whose entries
     have a leading ``n_steps`` axis (``ledger_step`` holds each interval's energies [J]).
     """
-    sim_dt = control_dt / n_sub
-
-    def advance(plant, command):
-        plant, energies, _ = hold_substeps(circuit.step, machine, plant, command, sim_dt, n_sub)
-        return plant, energies
-
     return _rollout(
-        circuit, machine, operator_params, x_ref, v_ref, theta0, speed, control_dt, advance,
-        pump_law, pump_params,
+        circuit, machine, _operator_source(operator_params, control_dt), (x_ref, v_ref), theta0,
+        speed, control_dt, _substeps(circuit, machine, control_dt, n_sub), pump_law, pump_params,
+    )  # fmt: skip
+
+
+@partial(jax.jit, static_argnames=("circuit", "control_dt", "n_sub", "pump_law"))
+def simulate_spool_cycle(
+    circuit: ModuleType,
+    machine: MachineParams,
+    spool: Array,
+    theta0: Array,
+    speed: Array,
+    control_dt: float,
+    n_sub: int,
+    pump_law: ModuleType | None = None,
+    pump_params: object = None,
+) -> tuple[object, dict[str, Array], dict[str, Array]]:
+    """Play the spool commands ``spool`` (n_steps, 3) open loop from rest at ``theta0``, each held
+    over a control interval; the pump as in :func:`simulate_cycle`. Same returns."""
+    return _rollout(
+        circuit, machine, _playback_source(), spool, theta0, speed, control_dt,
+        _substeps(circuit, machine, control_dt, n_sub), pump_law, pump_params,
     )  # fmt: skip
 
 
@@ -116,8 +161,9 @@ def reference_cycle(
         return reference_interval(circuit, machine, plant, command, control_dt)
 
     return _rollout(
-        circuit, machine, operator_params, x_ref, v_ref, theta0, speed, control_dt, advance
-    )
+        circuit, machine, _operator_source(operator_params, control_dt), (x_ref, v_ref), theta0,
+        speed, control_dt, advance,
+    )  # fmt: skip
 
 
 def as_float64(tree: object) -> object:
@@ -144,13 +190,14 @@ def simulate_open_loop(
     for ``n_sub`` plant steps of ``sim_dt`` from ``state0``.
 
     Returns the final state, the ledger [J] and a timeseries of the outputs with the plant state
-    under ``"state"``, every entry with a leading ``n_steps`` axis.
+    under ``"state"`` and each interval's energies [J] under ``"ledger_step"``, every entry with
+    a leading ``n_steps`` axis.
     """
 
     def interval(carry, command):
         plant, led = carry
         plant, energies, _ = hold_substeps(circuit.step, machine, plant, command, sim_dt, n_sub)
-        record = {**circuit.outputs(machine, plant), "state": plant}
+        record = {**circuit.outputs(machine, plant), "state": plant, "ledger_step": energies}
         return (plant, ledger_add(led, energies)), record
 
     (final, led), series = jax.lax.scan(interval, (state0, ledger_init()), commands)

@@ -16,7 +16,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from excavator_env.integrate import n_substeps
-from excavator_env.params.types import MachineParams
+from excavator_env.params.types import BenchParams, MachineParams
 
 STRICT = ConfigDict(extra="forbid", frozen=True)
 # dotted parameter paths that may be zero or negative (geometry in body frames, external loads)
@@ -105,6 +105,36 @@ class RunConfig(BaseModel):
             )
         return self
 
+    @model_validator(mode="after")
+    def _cycle_fits_machine(self) -> "RunConfig":
+        """Rig cycles run on test rigs (their LS regulator only), the others on excavators."""
+        from excavator_env.cycles import CYCLE_KINDS
+        from excavator_env.params import MACHINES, RIGS
+
+        name = self.machine.name
+        if name not in MACHINES and name not in RIGS:
+            raise ValueError(
+                f"machine: unknown machine {name!r}; known: {sorted([*MACHINES, *RIGS])}"
+            )
+        rig_cycle = CYCLE_KINDS[self.cycle] == "rig"
+        if rig_cycle and name not in RIGS:
+            raise ValueError(
+                f"cycle {self.cycle!r} is a test-rig cycle; machine {name!r} is an excavator "
+                f"(rigs: {sorted(RIGS)})"
+            )
+        if not rig_cycle and name in RIGS:
+            rig_cycles = sorted(c for c, kind in CYCLE_KINDS.items() if kind == "rig")
+            raise ValueError(
+                f"machine {name!r} is a test rig without a front; its cycles: {rig_cycles}, "
+                f"not {self.cycle!r}"
+            )
+        if name in RIGS and self.circuit != "load_sensing":
+            raise ValueError(
+                f"circuit {self.circuit!r}: the rig cycles set the LS regulator's margin, so a rig "
+                "runs only circuit 'load_sensing'"
+            )
+        return self
+
 
 def set_dotted(tree: dict, dotted: str, value: Any) -> None:
     """Set ``tree[a][b][c] = value`` for ``dotted = 'a.b.c'``; ``machine.params`` takes the rest."""
@@ -170,8 +200,10 @@ def apply_overrides(params: MachineParams, overrides: dict[str, Any]) -> Machine
     return params
 
 
-def check_machine(params: MachineParams) -> None:
+def check_machine(params: MachineParams | BenchParams) -> None:
     """Impossible combinations (a rod wider than its bore, a non-positive volume) as errors."""
+    if isinstance(params, BenchParams):
+        return
     cyl = params.cylinders
     if np.any(np.asarray(cyl.rod) >= np.asarray(cyl.bore)):
         raise ValueError("machine.params.cylinders.rod: must be smaller than cylinders.bore")

@@ -9,16 +9,13 @@ docs/load_sensing.md quotes (margins, flow changes, flow-sharing ratio).
 import argparse
 import os
 
-import matplotlib
 import numpy as np
 
 from excavator_env.circuits import load_sensing
 from excavator_env.cycles.bench import BENCH_CYCLES, get_bench_cycle
 from excavator_env.params.sets import bench_two_sections
 from excavator_env.rollout import simulate_bench_cycle
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
+from experiments.plots import plot_rig
 
 CONTROL_DT, N_SUB = 0.02, 10  # [s], substeps: the default 2 ms physics step
 
@@ -30,29 +27,6 @@ def run(name: str) -> tuple[object, dict[str, np.ndarray]]:
     return cycle, {k: np.asarray(v) for k, v in series.items() if k != "state"}
 
 
-def plot(cycle, series: dict[str, np.ndarray], path: str) -> None:
-    t = (np.arange(cycle.n_steps) + 1) * CONTROL_DT
-    fig, (top, bottom) = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
-    top.plot(t, series["p_pump"] / 1e6, label="delivery")
-    top.plot(t, series["p_ls"] / 1e6, label="LS")
-    for i in range(2):
-        top.plot(t, series["p_load"][:, i] / 1e6, "--", label=f"load s{i + 1}")
-    top.set_ylabel("pressure [MPa]")
-    top.legend(ncol=4, fontsize=8)
-    for i in range(2):
-        bottom.plot(t, series["q_sections"][:, i] * 6e4, label=f"flow s{i + 1}")
-    bottom.plot(t, series["q_pump"] * 6e4, label="pump")
-    bottom.set_ylabel("flow [l/min]")
-    bottom.set_xlabel("time [s]")
-    bottom.legend(ncol=3, fontsize=8)
-    for ax in (top, bottom):
-        ax.grid(alpha=0.3)
-    top.set_title(f"bench_two_sections / load_sensing / {cycle.name}")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="docs/figures")
@@ -60,7 +34,9 @@ def main() -> None:
     os.makedirs(args.out, exist_ok=True)
     for name in sorted(BENCH_CYCLES):
         cycle, series = run(name)
-        plot(cycle, series, os.path.join(args.out, f"{name}.png"))
+        t = (np.arange(cycle.n_steps) + 1) * CONTROL_DT
+        title = f"bench_two_sections / load_sensing / {name}"
+        plot_rig(t, series, os.path.join(args.out, f"{name}.png"), title)
         margin = series["p_pump"] - series["p_ls"]
         steps = {"bench_double_compensation": (4.0, 19.0), "bench_flow_saturation": (20.0, 50.0)}
         i, j = (round(s / CONTROL_DT) for s in steps[name])

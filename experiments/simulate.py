@@ -16,15 +16,23 @@ import excavator_env
 from baselines import STRATEGIES
 from controllers import operator, pump_margin
 from excavator_env.circuits import get_circuit
-from excavator_env.cycles import Cycle, get_cycle
+from excavator_env.cycles import (
+    CYCLE_KINDS,
+    SPOOL_CYCLES,
+    BenchCycle,
+    Cycle,
+    SpoolCycle,
+    get_bench_cycle,
+    get_cycle,
+)  # fmt: skip
 from excavator_env.cycles.jcmas import inverse_kinematics
 from excavator_env.energy import LEDGER_KEYS, SHARE_KEYS, shares, tree_to_float
 from excavator_env.integrate import n_substeps
 from excavator_env.params import ACTUATORS, get_machine
-from excavator_env.params.types import MachineParams
-from excavator_env.rollout import simulate_cycle
+from excavator_env.params.types import BenchParams, MachineParams
+from excavator_env.rollout import simulate_bench_cycle, simulate_cycle, simulate_spool_cycle
 from experiments.config import RunConfig, apply_overrides, dump_config
-from experiments.plots import plot_power_distribution, plot_strokes
+from experiments.plots import plot_power_distribution, plot_rig, plot_strokes
 
 RESULT_SCHEMA = "excavator-gym/result/v1"
 PUMP_LAWS = {"pump_margin": pump_margin}  # Strategy.pump_law -> init/update module
@@ -35,13 +43,18 @@ class Run:
     """A finished simulation: its config, cycle, ledger [J] and timeseries (numpy)."""
 
     config: RunConfig
-    cycle: Cycle
+    cycle: Cycle | SpoolCycle | BenchCycle
     ledger: dict[str, float]
     series: dict[str, np.ndarray]
 
+    @property
+    def x_ref(self) -> np.ndarray | None:
+        """[m] reference strokes (n_steps, 3) of a tracking cycle, else None (open loop)."""
+        return self.cycle.x_ref if isinstance(self.cycle, Cycle) else None
 
-def build_machine(config: RunConfig) -> MachineParams:
-    """The machine's parameter set with the config's overrides applied."""
+
+def build_machine(config: RunConfig) -> MachineParams | BenchParams:
+    """The machine's (or rig's) parameter set with the config's overrides applied."""
     return apply_overrides(get_machine(config.machine.name), config.machine.params)
 
 
@@ -61,16 +74,32 @@ def run_simulation(config: RunConfig) -> Run:
     machine = build_machine(config)
     control_dt, sim_dt = config.integrator.control_dt, config.integrator.sim_dt
     n_sub = n_substeps(control_dt, sim_dt)
-    cycle = get_cycle(config.cycle, machine, control_dt)
-    theta0 = jnp.asarray(inverse_kinematics(machine.linkage, cycle.waypoints[0]))
-    strategy = STRATEGIES[config.strategy]
-    pump_law = None if strategy.pump_law is None else PUMP_LAWS[strategy.pump_law]
-    pump_params = None if pump_law is None else pump_law.default_params(machine)
-    _, ledger, series = simulate_cycle(
-        get_circuit(config.circuit), machine, operator_params(config, machine),
-        jnp.asarray(cycle.x_ref), jnp.asarray(cycle.v_ref), theta0,
-        jnp.asarray(machine.drive.speed_nominal), control_dt, n_sub, pump_law, pump_params,
-    )  # fmt: skip
+    circuit = get_circuit(config.circuit)
+    kind = CYCLE_KINDS[config.cycle]
+    if kind == "rig":
+        cycle = get_bench_cycle(config.cycle, control_dt)
+        _, ledger, series = simulate_bench_cycle(circuit, machine, cycle, n_sub)
+        series = {k: v for k, v in series.items() if k != "state"}
+        series["load_pressure_cmd"] = jnp.asarray(cycle.load_pressure)
+        series["spool_cmd"] = jnp.asarray(cycle.spool)
+    else:
+        strategy = STRATEGIES[config.strategy]
+        pump_law = None if strategy.pump_law is None else PUMP_LAWS[strategy.pump_law]
+        pump_params = None if pump_law is None else pump_law.default_params(machine)
+        speed = jnp.asarray(machine.drive.speed_nominal)
+        if kind == "open_loop":
+            cycle = SPOOL_CYCLES[config.cycle](control_dt)
+            _, ledger, series = simulate_spool_cycle(
+                circuit, machine, jnp.asarray(cycle.spool), cycle.start_angles(machine), speed,
+                control_dt, n_sub, pump_law, pump_params,
+            )  # fmt: skip
+        else:
+            cycle = get_cycle(config.cycle, machine, control_dt)
+            theta0 = jnp.asarray(inverse_kinematics(machine.linkage, cycle.waypoints[0]))
+            _, ledger, series = simulate_cycle(
+                circuit, machine, operator_params(config, machine), jnp.asarray(cycle.x_ref),
+                jnp.asarray(cycle.v_ref), theta0, speed, control_dt, n_sub, pump_law, pump_params,
+            )  # fmt: skip
     host = jax.device_get(series)
     flat = {k: np.asarray(v) for k, v in host.items() if k != "ledger_step"}
     for key, value in host["ledger_step"].items():
@@ -78,9 +107,12 @@ def run_simulation(config: RunConfig) -> Run:
     return Run(config, cycle, tree_to_float(ledger), flat)
 
 
-def tracking(run: Run) -> dict:
-    """RMS and max stroke error [m] over all actuators, and the max per actuator."""
-    err = run.series["x"] - run.cycle.x_ref
+def tracking(run: Run) -> dict | None:
+    """RMS and max stroke error [m] over all actuators, and the max per actuator; None for an
+    open-loop cycle, which has no reference."""
+    if run.x_ref is None:
+        return None
+    err = run.series["x"] - run.x_ref
     per_max = np.abs(err).max(axis=0)
     return {
         "rms_m": float(np.sqrt(np.mean(err**2))),
@@ -121,24 +153,30 @@ def result_record(run: Run, config_sha256: str) -> dict:
 
 def timeseries_rows(run: Run) -> tuple[list[str], np.ndarray]:
     """Columns and rows of ``timeseries.csv`` (DESIGN.md section 7), one row per control_dt."""
-    s, dt = run.series, run.config.integrator.control_dt
-    columns = {"t": (np.arange(run.cycle.n_steps) + 1) * dt}
+    s, dt, n = run.series, run.config.integrator.control_dt, run.cycle.n_steps
+    columns = {"t": (np.arange(n) + 1) * dt}
     for key in ("p_pump", "p_ls", "q_pump", "alpha"):
         columns[key] = s[key]
-    for i, a in enumerate(ACTUATORS):
-        columns[f"x_{a}"] = s["x"][:, i]
-        columns[f"v_{a}"] = s["v"][:, i]
-        columns[f"p_{a}_a"] = s["p_a"][:, i]
-        columns[f"p_{a}_b"] = s["p_b"][:, i]
-        columns[f"q_{a}"] = s["q_a"][:, i]
-        columns[f"spool_{a}"] = s["spool_cmd"][:, i]
-        columns[f"x_ref_{a}"] = run.cycle.x_ref[:, i]
+    if isinstance(run.cycle, BenchCycle):
+        for i in range(s["p_load"].shape[1]):
+            columns[f"p_load_s{i + 1}"] = s["p_load"][:, i]
+            columns[f"q_s{i + 1}"] = s["q_sections"][:, i]
+            columns[f"spool_s{i + 1}"] = s["spool_cmd"][:, i]
+            columns[f"load_pressure_s{i + 1}"] = s["load_pressure_cmd"][:, i]
+    else:
+        for i, a in enumerate(ACTUATORS):
+            columns[f"x_{a}"] = s["x"][:, i]
+            columns[f"v_{a}"] = s["v"][:, i]
+            columns[f"p_{a}_a"] = s["p_a"][:, i]
+            columns[f"p_{a}_b"] = s["p_b"][:, i]
+            columns[f"q_{a}"] = s["q_a"][:, i]
+            columns[f"spool_{a}"] = s["spool_cmd"][:, i]
+            if run.x_ref is not None:
+                columns[f"x_ref_{a}"] = run.x_ref[:, i]
     for key in LEDGER_KEYS:
         columns[f"power_{key}"] = s[f"energy_{key}"] / dt  # mean power over the interval
     names = list(columns)
-    return names, np.column_stack(
-        [np.broadcast_to(columns[n], (run.cycle.n_steps,)) for n in names]
-    )
+    return names, np.column_stack([np.broadcast_to(columns[c], (n,)) for c in names])
 
 
 def write_run(run: Run, out_dir: str) -> dict:
@@ -159,7 +197,11 @@ def write_run(run: Run, out_dir: str) -> dict:
     powers = {k: run.series[f"energy_{k}"] / run.config.integrator.control_dt for k in LEDGER_KEYS}
     title = f"{run.config.machine.name} / {run.config.strategy} / {run.config.cycle}"
     plot_power_distribution(t, powers, os.path.join(out_dir, "power_distribution.png"), title)
-    plot_strokes(t, run.series["x"], run.cycle.x_ref, os.path.join(out_dir, "strokes.png"), title)
+    if isinstance(run.cycle, BenchCycle):
+        plot_rig(t, run.series, os.path.join(out_dir, "pressures_flows.png"), title)
+    else:
+        path = os.path.join(out_dir, "strokes.png")
+        plot_strokes(t, run.series["x"], run.x_ref, path, title)
     return record
 
 
@@ -174,5 +216,8 @@ def format_table(record: dict) -> str:
     res = energy["residual"]
     lines.append(f"{'residual':15s} {res:12.1f} {res / energy['input']:8.4f}")
     tr = record["tracking"]
-    lines.append(f"tracking: rms {tr['rms_m'] * 1e3:.2f} mm, max {tr['max_m'] * 1e3:.2f} mm")
+    if tr is None:
+        lines.append("tracking: none (open-loop cycle)")
+    else:
+        lines.append(f"tracking: rms {tr['rms_m'] * 1e3:.2f} mm, max {tr['max_m'] * 1e3:.2f} mm")
     return "\n".join(lines)

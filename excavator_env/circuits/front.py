@@ -106,7 +106,7 @@ def advance(
     fr = cyl.friction
     z_new = cylinder.lugre_z_update(fr, z, v, dt)
     z_dot = (z_new - z) / dt
-    damping = fr.sigma1 + fr.sigma2 + cylinder.end_stop_damping(cyl, x, stroke)
+    damping = fr.sigma1 + fr.sigma2 + cylinder.end_stop_damping(cyl, x, v, stroke)
     f_friction_explicit = fr.sigma0 * z_new + fr.sigma1 * (z_dot - v)
     f_spring = cylinder.end_stop_force(cyl, x, jnp.zeros_like(v), stroke)
     rod_force_explicit = cylinder.piston_force(cyl, fl, p_a, p_b) - f_friction_explicit - f_spring

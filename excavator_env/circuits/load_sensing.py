@@ -106,9 +106,16 @@ def _supply(
     speed: Array,
     p_ls: Array,
     regulator: str,
+    landing: tuple[Array, Array] = (0.0, 0.0),
 ) -> Supply:
-    """Pump delivery, regulator and swash torques at the current gallery pressure and angle."""
+    """Pump delivery, regulator and swash torques at the current gallery pressure and angle.
+
+    The regulator's spool travel is linearised at ``landing`` (gallery and angle increments
+    where a first solve of the step landed): its two branches (FC or PC; angle loop or PC) meet
+    in a kink, and the branch active at the start of a step can be the wrong one by its end.
+    """
     pump, p_t = hw.pump, fl.p_tank
+    d_sys, d_alpha = landing
     fraction = state.alpha / pump.alpha_max
     first = gear_pump(pump.hydraulics, fl, speed, state.p_sys, fraction)
     dp_line = hose_pressure_drop(fl, pump_line, first.flow)[0]
@@ -116,10 +123,13 @@ def _supply(
     q_alpha = pump.hydraulics.displacement / (2.0 * jnp.pi) * speed / pump.alpha_max
     p_g = state.p_sys - p_t
     if regulator == "ls":
-        travel, dx_dp = swash_pump.ls_travel(hw.regulator, p_g, state.p_sys - p_ls)
+        travel, dx_dp = swash_pump.ls_travel(hw.regulator, p_g + d_sys, state.p_sys + d_sys - p_ls)
         dx_da = jnp.zeros_like(travel)
     else:
-        travel, dx_dp, dx_da = swash_pump.eh_travel(hw.eh, p_g, state.alpha, state.alpha_set)
+        travel, dx_dp, dx_da = swash_pump.eh_travel(
+            hw.eh, p_g + d_sys, state.alpha + d_alpha, state.alpha_set
+        )
+    travel = travel - dx_dp * d_sys - dx_da * d_alpha
     phi, dphi = swash_pump.control_fraction(pump, travel)
     lever = pump.actuator_area * pump.actuator_arm
     q_ctl, g_ctl = swash_pump.control_flow(pump, travel, p_g)
@@ -425,7 +435,7 @@ def _excavator_step(
     c_sys = _excavator_gallery_capacitance(params) / dt
     g_ab = cyl.leak_internal
 
-    def solve(mu_a, mu_a_s, mu_b, mu_b_s, q_rel, g_rel):
+    def solve(sup, mu_a, mu_a_s, mu_b, mu_b_s, q_rel, g_rel):
         """Chambers affine in the gallery increment (arrowhead), then gallery and swash plate."""
         f_a = f.in_a - f.out_a + mu_a - q_ab - cyl.area_a * v
         f_b = f.in_b - f.out_b + mu_b + q_ab - q_b_out + cyl.area_b * v
@@ -447,13 +457,16 @@ def _excavator_step(
 
     mu_a, mu_a_s = valves.makeup_flow(params.makeup, p_gal, state.p_a)
     mu_b, mu_b_s = valves.makeup_flow(params.makeup, p_gal, state.p_b)
-    d_sys, d_a, d_b, _, _ = solve(mu_a, mu_a_s, mu_b, mu_b_s, sup.q_rel, sup.g_rel)
-    # check and relief valves switch hard: linearise them again where the first solve landed
+    d_sys, d_a, d_b, alpha_new, _ = solve(sup, mu_a, mu_a_s, mu_b, mu_b_s, sup.q_rel, sup.g_rel)
+    # check and relief valves and the regulator's branches switch hard: linearise them again
+    # where the first solve landed
+    sup = _supply(hw, fl, lines.pump_line, state, speed, p_ls, regulator,
+                  (d_sys, alpha_new - state.alpha))  # fmt: skip
     mu_a, mu_a_s = valves.makeup_flow(params.makeup, p_gal, state.p_a + d_a)
     mu_b, mu_b_s = valves.makeup_flow(params.makeup, p_gal, state.p_b + d_b)
     q_rel, g_rel = valves.relief_flow(hw.relief, state.p_sys + d_sys)
     mu_a, mu_b, q_rel = mu_a - mu_a_s * d_a, mu_b - mu_b_s * d_b, q_rel - g_rel * d_sys
-    d_sys, d_a, d_b, alpha_new, rate_new = solve(mu_a, mu_a_s, mu_b, mu_b_s, q_rel, g_rel)
+    d_sys, d_a, d_b, alpha_new, rate_new = solve(sup, mu_a, mu_a_s, mu_b, mu_b_s, q_rel, g_rel)
     d_alpha = alpha_new - state.alpha
     p_a, p_b = state.p_a + d_a, state.p_b + d_b
 

@@ -33,6 +33,11 @@ class BenchCycle:
     def n_steps(self) -> int:
         return int(self.spool.shape[0])
 
+    @property
+    def duration(self) -> float:
+        """[s] cycle length."""
+        return self.n_steps * self.control_dt
+
 
 def _ramp(t: np.ndarray, t0: float, t1: float, v0: float, v1: float) -> np.ndarray:
     return v0 + (v1 - v0) * np.clip((t - t0) / (t1 - t0), 0.0, 1.0)

@@ -4,9 +4,9 @@ A cycle is a list of bucket-tip waypoints (position and bucket angle) in the bas
 Inverse kinematics turns each waypoint into joint angles and then cylinder strokes; strokes are
 joined by smooth trapezoidal segments that start and stop at rest. Seed 004 scaled JCMAS H020
 to loading height 1.2 m, digging depth 0.75 m, levelling length 1.7 m, no swing; it gives no
-timing. Each segment here is timed so that the cycle's peak flow demand stays at most 80 % of
-the pumps' flow and each section's under what its spool passes at 1 MPa (docs/cycles.md,
-checked by tests/test_cycles.py).
+timing. A larger machine scales every length by its ``duty.length_scale``. Each segment is timed
+so that the cycle's peak flow demand stays at most 80 % of the smallest supply flow and each
+section's under what its spool passes (docs/cycles.md, checked by tests/test_cycles.py).
 """
 
 from collections.abc import Callable
@@ -97,26 +97,10 @@ def _segment(tau: np.ndarray, duration: float, ramp: float) -> tuple[np.ndarray,
     return position, np.where(inside, speed / cruise, 0.0)
 
 
-@dataclass(frozen=True)
-class TimingRule:
-    """How fast a cycle moves: every segment's peak flow demand is one design flow.
-
-    A skilled JCMAS operator moves at a steady speed and blends one move into the next: each
-    segment lasts long enough that its peak total flow demand is ``supply_flow`` and no
-    section's exceeds ``section_flow``, and its deceleration overlaps the next one's
-    acceleration (both ``ramp`` long), so the demand never exceeds either segment's peak.
-    """
-
-    supply_flow: float  # [m^3/s] peak total demand of a segment
-    section_flow: float  # [m^3/s] peak demand of any one section
-    ramp: float  # [s] acceleration (and deceleration) time of a segment
-    min_duration: float  # [s] shortest segment, at least two ramps
-    settle: float  # [s] rest at the final pose, so the cycle ends still
-
-
-def segment_durations(params: MachineParams, knots: np.ndarray, rule: TimingRule) -> np.ndarray:
-    """[s] duration of each segment between stroke knots (n_waypoints, 3) under ``rule``."""
-    cyl = params.cylinders
+def segment_durations(params: MachineParams, knots: np.ndarray) -> np.ndarray:
+    """[s] duration of each segment between stroke knots (n_waypoints, 3) under the machine's
+    timing rule (:class:`~excavator_env.params.types.DutyCycleParams`)."""
+    cyl, rule = params.cylinders, params.duty
     delta = np.diff(knots, axis=0)
     volume = np.where(delta > 0, np.asarray(cyl.area_a) * delta, -np.asarray(cyl.area_b) * delta)
     # a segment moves its volume at its peak flow for (duration - ramp) seconds
@@ -130,7 +114,6 @@ def build_cycle(
     name: str,
     params: MachineParams,
     waypoints: tuple[Waypoint, ...],
-    rule: TimingRule,
     control_dt: float,
 ) -> Cycle:
     """Sample the stroke references of a waypoint list at ``control_dt``.
@@ -144,7 +127,8 @@ def build_cycle(
     stroke = np.asarray(lk.cylinder_stroke)
     if np.any(poses < 0.0) or np.any(poses > stroke):
         raise ValueError(f"cycle {name}: a waypoint needs a stroke outside the cylinders' range")
-    durations = segment_durations(params, poses, rule)
+    rule = params.duty
+    durations = segment_durations(params, poses)
     starts = np.concatenate([[0.0], np.cumsum(durations[:-1] - rule.ramp)])
     n_steps = round((starts[-1] + durations[-1] + rule.settle) / control_dt)
     t = (np.arange(n_steps) + 1) * control_dt  # reference at the end of each control interval
@@ -159,50 +143,46 @@ def build_cycle(
     return Cycle(name, control_dt, x_ref, v_ref, tuple(waypoints))
 
 
-def _digging(lk: LinkageParams) -> tuple[Waypoint, ...]:
+def _scaled(lk: LinkageParams, scale: float, poses: tuple[tuple[float, float, float], ...]):
+    """Waypoints from micro-class poses ``(x, height above ground, bucket angle)`` [m, m, rad],
+    their lengths times ``scale``."""
+    return tuple(Waypoint(scale * x, lk.ground_y + scale * h, angle) for x, h, angle in poses)
+
+
+def _digging(lk: LinkageParams, scale: float) -> tuple[Waypoint, ...]:
     """Dig 0.75 m below ground, fill, lift to 1.2 m loading height, dump, return (no swing)."""
-    g = lk.ground_y
-    return (
-        Waypoint(2.30, g + 0.25, -1.30),  # start: bucket open just above ground
-        Waypoint(2.45, g - 0.75, -1.60),  # penetrate to digging depth
-        Waypoint(1.80, g - 0.60, -2.20),  # drag in along the bottom, curling
-        Waypoint(1.70, g - 0.30, -3.10),  # curl to fill the bucket
-        Waypoint(2.20, g + 1.20, -3.00),  # lift to loading height
-        Waypoint(2.40, g + 1.20, -1.20),  # dump
-        Waypoint(2.30, g + 0.25, -1.30),  # return to start pose
-    )
+    return _scaled(lk, scale, (
+        (2.30, 0.25, -1.30),  # start: bucket open just above ground
+        (2.45, -0.75, -1.60),  # penetrate to digging depth
+        (1.80, -0.60, -2.20),  # drag in along the bottom, curling
+        (1.70, -0.30, -3.10),  # curl to fill the bucket
+        (2.20, 1.20, -3.00),  # lift to loading height
+        (2.40, 1.20, -1.20),  # dump
+        (2.30, 0.25, -1.30),  # return to start pose
+    ))  # fmt: skip
 
 
-def _levelling(lk: LinkageParams) -> tuple[Waypoint, ...]:
+def _levelling(lk: LinkageParams, scale: float) -> tuple[Waypoint, ...]:
     """Level 1.7 m along the ground: set down, draw in flat, lift off, reach out again."""
-    g = lk.ground_y
-    return (
-        Waypoint(2.55, g + 0.30, -1.80),  # start: arm out, bucket above ground
-        Waypoint(2.66, g + 0.05, -2.00),  # set the bucket edge on the ground
-        Waypoint(1.81, g + 0.05, -2.05),  # draw in along the ground
-        Waypoint(0.96, g + 0.05, -2.20),  # ... to the end of the 1.7 m levelling length
-        Waypoint(1.20, g + 0.35, -2.40),  # lift off
-        Waypoint(2.55, g + 0.30, -1.80),  # reach out to the start pose
-    )
+    return _scaled(lk, scale, (
+        (2.55, 0.30, -1.80),  # start: arm out, bucket above ground
+        (2.66, 0.05, -2.00),  # set the bucket edge on the ground
+        (1.81, 0.05, -2.05),  # draw in along the ground
+        (0.96, 0.05, -2.20),  # ... to the end of the 1.7 m levelling length
+        (1.20, 0.35, -2.40),  # lift off
+        (2.55, 0.30, -1.80),  # reach out to the start pose
+    ))  # fmt: skip
 
 
-WAYPOINTS: dict[str, Callable[[LinkageParams], tuple[Waypoint, ...]]] = {
+WAYPOINTS: dict[str, Callable[[LinkageParams, float], tuple[Waypoint, ...]]] = {
     "jcmas_digging": _digging,
     "jcmas_levelling": _levelling,
 }
-CYCLES = tuple(WAYPOINTS)
-
-LPM = 1.0 / 60000.0  # [m^3/s] per l/min
-# Timing of the jcb_micro cycles [estimate, documented in docs/cycles.md]: 10 l/min peak
-# demand (80 % of 12.5 l/min, the least pump flow the calibration allows) and 4.4 l/min per
-# section (80 % of the smallest Table 2 spool, 5.3 l/min at 1 MPa, seed 004).
-MICRO_TIMING = TimingRule(
-    supply_flow=10.0 * LPM, section_flow=5.5 * LPM, ramp=0.2, min_duration=1.0, settle=0.3
-)
 
 
 def get_cycle(name: str, params: MachineParams, control_dt: float) -> Cycle:
     """The cycle ``name`` for a machine at a control rate; a clear error names known cycles."""
     if name not in WAYPOINTS:
         raise ValueError(f"cycle: unknown cycle {name!r}; known: {sorted(WAYPOINTS)}")
-    return build_cycle(name, params, WAYPOINTS[name](params.linkage), MICRO_TIMING, control_dt)
+    waypoints = WAYPOINTS[name](params.linkage, float(params.duty.length_scale))
+    return build_cycle(name, params, waypoints, control_dt)

@@ -77,6 +77,8 @@ class CylinderParams(eqx.Module):
     leak_external: Array  # [m^3/(s Pa)] laminar rod-seal conductance B -> ambient
     end_stiffness: Array  # [N/m] end-stop contact stiffness
     end_damping: Array  # [N s/m] end-stop contact damping
+    cushion_length: Array  # [m] travel over which an end cushion closes, at either end
+    cushion_damping: Array  # [N s/m] damping of a fully closed cushion (0: no cushions)
     friction: LuGreParams
 
     @property
@@ -204,6 +206,23 @@ class LineParams(eqx.Module):
     pump_gallery_volume: float  # [m^3] pump outlet, junction block and valve inlet, pump hose aside
 
 
+class DutyCycleParams(eqx.Module):
+    """How the JCMAS cycles scale to a machine and how fast its operator moves.
+
+    Waypoints are seed 004's micro-class ones (1.2 m loading height, 0.75 m digging depth, 1.7 m
+    levelling) times ``length_scale``. Each segment lasts long enough that its peak total flow
+    demand is ``supply_flow`` and no section's exceeds ``section_flow``; its acceleration and
+    deceleration (``ramp`` each) blend into the neighbouring segments (docs/cycles.md).
+    """
+
+    length_scale: float  # [-] cycle dimensions relative to seed 004's scaled JCMAS cycles
+    supply_flow: float  # [m^3/s] peak total demand of a segment
+    section_flow: float  # [m^3/s] peak demand of any one section
+    ramp: float  # [s] acceleration (and deceleration) time of a segment
+    min_duration: float  # [s] shortest segment, at least two ramps
+    settle: float  # [s] rest at the final pose, so the cycle ends still
+
+
 class MachineParams(eqx.Module):
     """Everything a circuit needs: a machine's hardware as one pytree."""
 
@@ -219,6 +238,7 @@ class MachineParams(eqx.Module):
     makeup: MakeupParams
     lines: LineParams
     ls: LsHardware  # pump, regulators and flow-sharing sections of the LS and EH circuits
+    duty: DutyCycleParams  # scaling and timing of the JCMAS cycles on this machine
 
 
 class KarnoppParams(eqx.Module):

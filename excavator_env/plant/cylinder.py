@@ -62,14 +62,24 @@ def lugre_force(fr: LuGreParams, z: Array, z_dot: Array, v: Array) -> Array:
 
 
 def end_stop_force(cyl: CylinderParams, x: Array, v: Array, stroke: Array) -> Array:
-    """[N] contact force opposing travel past either end (spring-damper, active in contact)."""
+    """[N] contact force opposing travel past either end (spring-damper, active in contact),
+    plus the end cushions' (:func:`end_stop_damping`)."""
     pen_low = smooth_relu(-x, _END_STOP_WIDTH)
     pen_high = smooth_relu(x - stroke, _END_STOP_WIDTH)
-    contact = jnp.tanh((pen_low + pen_high) / _END_STOP_WIDTH)
-    return cyl.end_stiffness * (pen_high - pen_low) + cyl.end_damping * contact * v
+    return cyl.end_stiffness * (pen_high - pen_low) + end_stop_damping(cyl, x, v, stroke) * v
 
 
-def end_stop_damping(cyl: CylinderParams, x: Array, stroke: Array) -> Array:
-    """[N s/m] end-stop damping active at ``x`` (the velocity solve treats it implicitly)."""
+def end_stop_damping(cyl: CylinderParams, x: Array, v: Array, stroke: Array) -> Array:
+    """[N s/m] damping active at ``x`` moving at ``v``: the contact's, in contact, and the end
+    cushion's while the piston runs into an end (the velocity solve treats both implicitly).
+
+    The cushion (Simscape's "cylinder cushion", lumped as a damper): over the last
+    ``cushion_length`` of travel a spear closes the outlet port, so the damping rises smoothly
+    from zero to ``cushion_damping``; moving out of the end, a check valve bypasses it.
+    """
     pen = smooth_relu(-x, _END_STOP_WIDTH) + smooth_relu(x - stroke, _END_STOP_WIDTH)
-    return cyl.end_damping * jnp.tanh(pen / _END_STOP_WIDTH)
+    depth_low = jnp.clip(1.0 - x / cyl.cushion_length, 0.0, 1.0)
+    depth_high = jnp.clip(1.0 - (stroke - x) / cyl.cushion_length, 0.0, 1.0)
+    depth = jnp.where(v < 0.0, depth_low, jnp.where(v > 0.0, depth_high, 0.0))
+    cushion = cyl.cushion_damping * depth**2 * (3.0 - 2.0 * depth)  # smoothstep
+    return cyl.end_damping * jnp.tanh(pen / _END_STOP_WIDTH) + cushion

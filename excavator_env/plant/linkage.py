@@ -77,6 +77,22 @@ def stroke_jacobian(lk: LinkageParams, theta: Array) -> Array:
     return jnp.diagonal(jax.jacfwd(lambda t: cylinder_lengths(lk, t))(theta))
 
 
+def angles_from_strokes(
+    lk: LinkageParams, stroke: Array, theta_guess: Array, iterations: int = 12
+) -> Array:
+    """[rad] joint angles at which the cylinders have strokes ``stroke`` [m], shape (3,).
+
+    Each cylinder spans one joint, so Newton's method runs per joint on the diagonal Jacobian,
+    from ``theta_guess`` (which picks the branch); it converges quadratically in a few steps.
+    """
+
+    def newton(theta, _):
+        return theta - (strokes(lk, theta) - stroke) / stroke_jacobian(lk, theta), None
+
+    theta, _ = jax.lax.scan(newton, theta_guess, None, length=iterations)
+    return theta
+
+
 def _body_masses(lk: LinkageParams) -> Array:
     return lk.mass.at[2].add(lk.payload_mass)
 

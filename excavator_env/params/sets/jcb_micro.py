@@ -16,13 +16,14 @@ import numpy as np
 from jax import numpy as jnp
 
 from excavator_env.params.sets import bench_two_sections
+from excavator_env.params.sets.parts import exact_geometry, hoses
 from excavator_env.params.types import (
     CylinderParams,
     DriveParams,
+    DutyCycleParams,
     FlowSharingParams,
     FluidParams,
     GearPumpParams,
-    HoseParams,
     KarnoppParams,
     LineParams,
     LinkageParams,
@@ -52,17 +53,6 @@ CALIBRATED = {
     "spools.meter_out_lead": 0.0989988,  # [-]
     "fluid.temperature": 309.057,  # [K]
 }
-
-
-def _hoses(diameter: list[float], length: list[float], zeta: list[float]) -> HoseParams:
-    return HoseParams(
-        diameter=jnp.array(diameter),
-        length=jnp.array(length),
-        roughness=jnp.full(len(diameter), 1.0e-4),  # [-] smooth rubber bore [estimate: ISO hose]
-        zeta=jnp.array(zeta),
-        # [estimate] 1-wire-braid hose, ~1 % volume growth per 10 MPa
-        wall_modulus=jnp.full(len(diameter), 1.0e9),
-    )
 
 
 def _ls_hardware(spools: SpoolValveParams) -> LsHardware:
@@ -148,10 +138,10 @@ def parameters(calibrated: dict[str, float] | None = None) -> MachineParams:
     work_len = list(cal["lines.work_length_scale"] * np.array(WORK_LINE_LENGTHS))  # [m]
     work_zeta = [2.0, 2.5, 3.0]  # [-] fittings and bends [K: 0.2-1.5 each, physics.md 6.1]
     lines = LineParams(
-        pump_line=_hoses([9.5e-3], [1.0], [2.0]),  # [estimate] 3/8 in pump hose
-        work_lines_a=_hoses(work_d, work_len, work_zeta),
-        work_lines_b=_hoses(work_d, work_len, work_zeta),
-        return_line=_hoses([12.7e-3], [1.5], [2.0]),  # [estimate] 1/2 in return
+        pump_line=hoses([9.5e-3], [1.0], [2.0]),  # [estimate] 3/8 in pump hose
+        work_lines_a=hoses(work_d, work_len, work_zeta),
+        work_lines_b=hoses(work_d, work_len, work_zeta),
+        return_line=hoses([12.7e-3], [1.5], [2.0]),  # [estimate] 1/2 in return
         # [estimate] return filter: 0.3 bar at 24 l/min, a clean 10 um return filter element
         filter_resistance=0.3e5 / (24.0 * LPM),  # [Pa s/m^3]
         # [estimate] pump outlet, junction block and PVP gallery, 0.05 l (the pump hose apart)
@@ -175,6 +165,9 @@ def parameters(calibrated: dict[str, float] | None = None) -> MachineParams:
         # [estimate] end stops: steel contact through a cushion, stiff yet stable at 2 ms steps
         end_stiffness=jnp.full(3, 2.0e7),  # [N/m]
         end_damping=jnp.full(3, 2.0e5),  # [N s/m]
+        # [estimate] no end cushions: cylinders of this size usually have none
+        cushion_length=jnp.full(3, 0.02),  # [m]
+        cushion_damping=jnp.zeros(3),  # [N s/m]
         friction=LuGreParams(  # [S:004 T3]
             v_stribeck=jnp.array([0.001, 0.001, 0.001]),  # [m/s]
             f_coulomb=jnp.array([200.0, 200.0, 200.0]),  # [N]
@@ -194,25 +187,10 @@ def parameters(calibrated: dict[str, float] | None = None) -> MachineParams:
     )
     # [estimate] inertias about the centres of mass: eXact values scaled by the mass ratio
     inertia = np.array([67.77, 30.26, 3.02]) * mass / np.array([227.3, 130.1, 53.0])
-    linkage = LinkageParams(  # pins [V: eXactMPC excavatorConstants.m, physics.md 3.1]
-        boom_cyl_base=jnp.array([0.135, -0.264]),
-        boom_cyl_rod=jnp.array([1.025, 0.278]),
-        arm_cyl_base=jnp.array([0.977, 0.737]),
-        boom_length=jnp.array(2.050),
-        arm_cyl_rod=jnp.array([-0.251, 0.158]),
-        bucket_cyl_base=jnp.array([-0.134, 0.320]),
-        link_pivot=jnp.array([0.880, 0.0]),
-        arm_length=jnp.array(1.050),
-        bucket_link_pin=jnp.array([-0.014, 0.164]),
-        bucket_tip=jnp.array([0.567, 0.0]),
-        link_arm_length=jnp.array(0.240),
-        link_bucket_length=jnp.array(0.240),
-        cylinder_min_length=jnp.array([0.905, 1.046, 0.840]),  # [V: eXactMPC simulation.m]
-        cylinder_stroke=jnp.array([0.400, 0.510, 0.420]),  # [V: same]
+    linkage = LinkageParams(
+        **exact_geometry(1.0),  # pins [V: eXactMPC, physics.md 3.1]
         mass=jnp.array(mass),
-        com=jnp.array([[1.025, 0.384], [0.225, 0.227], [0.289, 0.166]]),  # [V: eXactMPC]
         inertia=jnp.array(inertia),
-        ground_y=-0.957,  # [m] [V: eXactMPC]
         gravity=9.81,  # [m/s^2]
         payload_mass=0.0,  # [kg] free-space cycles of seed 004
         tip_force=jnp.zeros(2),  # [N] no soil contact in seed 004
@@ -281,4 +259,15 @@ def parameters(calibrated: dict[str, float] | None = None) -> MachineParams:
         spools=spools,
         makeup=makeup,
         lines=lines,
+        # [estimate, docs/cycles.md] 10 l/min peak demand, 80 % of 12.5 l/min (the pumps' flow at
+        # the 12 MPa relief, 1135 r/min); 5.5 l/min per section, what the smallest Table 2 spool
+        # (5.3 l/min at 1 MPa) passes at the PAV margin
+        duty=DutyCycleParams(
+            length_scale=1.0,  # [-] seed 004's own scaling
+            supply_flow=10.0 * LPM,
+            section_flow=5.5 * LPM,
+            ramp=0.2,  # [s]
+            min_duration=1.0,  # [s]
+            settle=0.3,  # [s]
+        ),
     )

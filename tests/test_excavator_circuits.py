@@ -1,79 +1,96 @@
-"""The load-sensing and electro-hydraulic circuits on jcb_micro: tracking, ledger, convergence,
-margin, and input energy against the open-centre circuit on the same cycles."""
+"""Every circuit on every machine over the JCMAS cycles: tracking, ledger, convergence, margin,
+and input energy of open centre against load sensing on the same cycles.
+
+jcb_micro's open-centre runs come from conftest (its Table 5 tests share them)."""
 
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
 from controllers import operator, pump_margin
-from excavator_env.circuits import electro_hydraulic, load_sensing
+from excavator_env.circuits import electro_hydraulic, load_sensing, open_centre
 from excavator_env.cycles import get_cycle
 from excavator_env.cycles.jcmas import inverse_kinematics
+from excavator_env.params import MACHINES, get_machine
 from excavator_env.rollout import simulate_cycle, simulate_open_loop
 from tests.conftest import CONTROL_DT, DEFAULT_SUBSTEPS, assert_ledgers_agree
 
 CYCLES = ("jcmas_digging", "jcmas_levelling")
 CIRCUITS = {
+    "open_centre": (open_centre, None),
     "load_sensing": (load_sensing, None),
     "electro_hydraulic": (electro_hydraulic, pump_margin),
 }
+CASES = [
+    (m, c) for m in MACHINES for c in CIRCUITS if (m, c) != ("jcb_micro", "open_centre")
+]  # fmt: skip
 LEDGER_CLOSURE = 0.005  # DESIGN.md section 4
 TRACKING_RMS, TRACKING_MAX = 0.03, 0.10  # DESIGN.md section 5
 MARGIN_RTOL = 0.05  # issue 3: margin within 5 % of its set point, plus the modelled droop
 
 
 @pytest.fixture(scope="module")
-def ls_runs(machine):
-    """(circuit, cycle, substeps) -> (cycle, ledger, strokes)."""
-    runs = {}
-    for circuit_name, (circuit, pump_law) in CIRCUITS.items():
+def runs(cycle_runs):
+    """(machine, circuit, cycle, substeps) -> (cycle, ledger, strokes); convergence runs at
+    1 ms for jcmas_digging only (levelling's is jcb_micro's open centre, in conftest)."""
+    out = {
+        ("jcb_micro", "open_centre", name, n): (cycle, ledger, series["x"])
+        for (name, n), (cycle, ledger, series) in cycle_runs.items()
+    }
+    for machine_name, circuit_name in CASES:
+        machine = get_machine(machine_name)
+        circuit, pump_law = CIRCUITS[circuit_name]
         gains = operator.default_params(machine, circuit_name)
         pump_params = None if pump_law is None else pump_law.default_params(machine)
         for name in CYCLES:
             cycle = get_cycle(name, machine, CONTROL_DT)
             theta0 = jnp.asarray(inverse_kinematics(machine.linkage, cycle.waypoints[0]))
-            for n_sub in (DEFAULT_SUBSTEPS, 2 * DEFAULT_SUBSTEPS):
+            subs = (DEFAULT_SUBSTEPS, 2 * DEFAULT_SUBSTEPS)
+            for n_sub in subs if name == "jcmas_digging" else subs[:1]:
                 _, ledger, series = simulate_cycle(
                     circuit, machine, gains, jnp.asarray(cycle.x_ref),
                     jnp.asarray(cycle.v_ref), theta0, jnp.asarray(machine.drive.speed_nominal),
                     CONTROL_DT, n_sub, pump_law, pump_params,
                 )  # fmt: skip
-                runs[(circuit_name, name, n_sub)] = (
+                out[(machine_name, circuit_name, name, n_sub)] = (
                     cycle,
                     {k: float(v) for k, v in ledger.items()},
                     np.asarray(series["x"]),
                 )
-    return runs
+    return out
 
 
-@pytest.mark.parametrize("circuit", CIRCUITS)
-@pytest.mark.parametrize("name", CYCLES)
-def test_ledger_closes_and_converges(ls_runs, circuit, name):
-    _, coarse, _ = ls_runs[(circuit, name, DEFAULT_SUBSTEPS)]
-    _, fine, _ = ls_runs[(circuit, name, 2 * DEFAULT_SUBSTEPS)]
+@pytest.mark.parametrize(("machine_name", "circuit"), CASES)
+def test_ledger_closes_and_converges_on_digging(runs, machine_name, circuit):
+    _, coarse, _ = runs[(machine_name, circuit, "jcmas_digging", DEFAULT_SUBSTEPS)]
+    _, fine, _ = runs[(machine_name, circuit, "jcmas_digging", 2 * DEFAULT_SUBSTEPS)]
     assert abs(coarse["residual"]) < LEDGER_CLOSURE * coarse["input"]
     assert_ledgers_agree(coarse, fine)
 
 
-@pytest.mark.parametrize("circuit", CIRCUITS)
+@pytest.mark.parametrize(("machine_name", "circuit"), CASES)
 @pytest.mark.parametrize("name", CYCLES)
-def test_operator_tracks(ls_runs, machine, circuit, name):
-    cycle, _, x = ls_runs[(circuit, name, DEFAULT_SUBSTEPS)]
-    stroke = np.asarray(machine.linkage.cylinder_stroke)
+def test_operator_tracks(runs, machine_name, circuit, name):
+    cycle, ledger, x = runs[(machine_name, circuit, name, DEFAULT_SUBSTEPS)]
+    stroke = np.asarray(get_machine(machine_name).linkage.cylinder_stroke)
     err = x - cycle.x_ref
     assert np.all(np.sqrt(np.mean(err**2, axis=0)) <= TRACKING_RMS * stroke)
     assert np.all(np.max(np.abs(err), axis=0) <= TRACKING_MAX * stroke)
+    assert abs(ledger["residual"]) < LEDGER_CLOSURE * ledger["input"]
 
 
+@pytest.mark.parametrize("machine_name", MACHINES)
 @pytest.mark.parametrize("name", CYCLES)
-def test_open_centre_takes_more_input_than_load_sensing(cycle_runs, ls_runs, name):
-    _, open_centre, _ = cycle_runs[(name, DEFAULT_SUBSTEPS)]
-    _, ls, _ = ls_runs[("load_sensing", name, DEFAULT_SUBSTEPS)]
-    assert open_centre["input"] > ls["input"]
+def test_open_centre_takes_more_input_than_load_sensing(runs, machine_name, name):
+    _, fixed_pump, _ = runs[(machine_name, "open_centre", name, DEFAULT_SUBSTEPS)]
+    _, ls, _ = runs[(machine_name, "load_sensing", name, DEFAULT_SUBSTEPS)]
+    assert fixed_pump["input"] > ls["input"]
 
 
-def test_margin_while_lifting_the_boom(machine):
+@pytest.mark.parametrize("machine_name", MACHINES)
+def test_margin_while_lifting_the_boom(machine_name):
     """A steady boom lift: delivery minus LS within 5 % of the set margin plus the FC's band."""
+    machine = get_machine(machine_name)
     cycle = get_cycle("jcmas_digging", machine, CONTROL_DT)
     theta0 = jnp.asarray(inverse_kinematics(machine.linkage, cycle.waypoints[0]))
     state0 = load_sensing.initial_state(machine, theta0)

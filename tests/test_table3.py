@@ -1,0 +1,78 @@
+"""``casoli_table3``, seed 002's open-loop spool cycle, on every machine and circuit: the schedule
+is Table 3's, each actuator moves the way its column says, and the ledger closes and converges."""
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from excavator_env.cycles.casoli import PERIOD, table3
+from excavator_env.params import MACHINES, get_machine
+from excavator_env.rollout import simulate_spool_cycle
+from tests.conftest import CONTROL_DT, DEFAULT_SUBSTEPS, assert_ledgers_agree
+from tests.test_excavator_circuits import CIRCUITS, LEDGER_CLOSURE
+
+SCHEDULE_ATOL = 1e-9  # [-] the schedule is exact arithmetic on the sample times
+# Table 3, physics.md 1.12: command at mid-window (boom, arm, bucket) for each 5 s column
+MID_WINDOW = [(-0.4, 0.0, 0.0), (0.0, 0.6, 1.0), (0.4, -0.4, 0.0), (0.0, 0.0, -0.1)]
+# direction each actuator moves in each column (+1 extends, -1 retracts, 0 still)
+DIRECTIONS = [(-1, 0, 0), (0, 1, 1), (1, -1, 0), (0, 0, -1)]
+# [-] of stroke: a still actuator may move this much over a column as its oil and hose walls
+# take up the load changes the others' motion causes (~11 mm of casoli_9t's arm)
+STILL = 0.02
+SETTLE = 0.5  # [s] each column is judged after this, once the last column's spools have closed
+
+
+@pytest.fixture(scope="module")
+def runs():
+    """(machine, circuit, substeps) -> (ledger, strokes)."""
+    cycle = table3(CONTROL_DT)
+    out = {}
+    for machine_name in MACHINES:
+        machine = get_machine(machine_name)
+        for circuit_name, (circuit, pump_law) in CIRCUITS.items():
+            pump_params = None if pump_law is None else pump_law.default_params(machine)
+            for n_sub in (DEFAULT_SUBSTEPS, 2 * DEFAULT_SUBSTEPS):
+                _, ledger, series = simulate_spool_cycle(
+                    circuit, machine, jnp.asarray(cycle.spool), cycle.start_angles(machine),
+                    jnp.asarray(machine.drive.speed_nominal), CONTROL_DT, n_sub, pump_law,
+                    pump_params,
+                )  # fmt: skip
+                out[(machine_name, circuit_name, n_sub)] = (
+                    {k: float(v) for k, v in ledger.items()},
+                    np.asarray(series["x"]),
+                )
+    return out
+
+
+def test_schedule_is_table3():
+    cycle = table3(CONTROL_DT)
+    assert cycle.duration == pytest.approx(4 * PERIOD)
+    for column, expected in enumerate(MID_WINDOW):
+        step = round((column + 0.5) * PERIOD / CONTROL_DT) - 1  # sample at t = mid-window
+        np.testing.assert_allclose(cycle.spool[step], expected, atol=SCHEDULE_ATOL)
+
+
+@pytest.mark.parametrize("machine_name", MACHINES)
+@pytest.mark.parametrize("circuit", CIRCUITS)
+def test_ledger_closes_and_converges(runs, machine_name, circuit):
+    coarse, _ = runs[(machine_name, circuit, DEFAULT_SUBSTEPS)]
+    fine, _ = runs[(machine_name, circuit, 2 * DEFAULT_SUBSTEPS)]
+    assert abs(coarse["residual"]) < LEDGER_CLOSURE * coarse["input"]
+    assert_ledgers_agree(coarse, fine)
+
+
+@pytest.mark.parametrize("machine_name", MACHINES)
+@pytest.mark.parametrize("circuit", CIRCUITS)
+def test_each_actuator_moves_as_commanded(runs, machine_name, circuit):
+    _, x = runs[(machine_name, circuit, DEFAULT_SUBSTEPS)]
+    per_column, settle = round(PERIOD / CONTROL_DT), round(SETTLE / CONTROL_DT)
+    first = np.arange(len(DIRECTIONS)) * per_column + settle - 1
+    stroke = np.asarray(get_machine(machine_name).linkage.cylinder_stroke)
+    moved = (x[first + per_column - settle] - x[first]) / stroke  # (4 columns, 3 actuators)
+    for column, signs in enumerate(DIRECTIONS):
+        for actuator, sign in enumerate(signs):
+            delta = moved[column, actuator]
+            if sign == 0:
+                assert abs(delta) < STILL, (column, actuator, delta)
+            else:
+                assert sign * delta > STILL, (column, actuator, delta)
