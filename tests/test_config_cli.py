@@ -11,6 +11,7 @@ from experiments.cli import main
 from experiments.config import load_config
 
 CSV_INTEGRATION_RTOL = 1e-5  # float32 energies written and re-summed in float64
+LEDGER_CLOSURE = 0.005  # DESIGN.md section 4: |residual| < 0.5 % of input
 
 
 @pytest.mark.parametrize(
@@ -68,3 +69,33 @@ def test_simulate_writes_the_fixed_formats(tmp_path, capsys):
 def test_a_strategy_picks_its_circuit_and_a_circuit_its_strategy():
     assert load_config(None, ["strategy=proportional_margin"]).circuit == "electro_hydraulic"
     assert load_config(None, ["circuit=load_sensing"]).strategy == "classic_load_sensing"
+
+
+@pytest.mark.parametrize(
+    ("machine", "cycle", "circuit", "named"),
+    [
+        ("jcb_micro", "bench_flow_saturation", "load_sensing", "bench_two_sections"),
+        ("bench_two_sections", "jcmas_digging", "load_sensing", "bench_double_compensation"),
+        ("bench_two_sections", "bench_flow_saturation", "open_centre", "load_sensing"),
+    ],
+)
+def test_rig_and_excavator_cycles_do_not_mix(capsys, machine, cycle, circuit, named):
+    argv = ["simulate", "--machine", machine, "--cycle", cycle, "--circuit", circuit]
+    assert main(argv) == 2
+    assert named in capsys.readouterr().err  # the error names what would be accepted
+
+
+def test_open_loop_runs_report_no_tracking(tmp_path):
+    for machine, cycle, circuit in (
+        ("casoli_9t", "casoli_table3", "load_sensing"),
+        ("bench_two_sections", "bench_double_compensation", "load_sensing"),
+    ):
+        out = tmp_path / cycle
+        argv = ["simulate", "--machine", machine, "--circuit", circuit, "--cycle", cycle]
+        assert main([*argv, "--out", str(out)]) == 0
+        record = json.loads((out / "result.json").read_text())
+        assert record["tracking"] is None
+        with open(out / "timeseries.csv") as fh:
+            header = next(csv.reader(fh))
+        assert not any(name.startswith("x_ref_") for name in header)
+        assert abs(record["energy_J"]["residual"]) < LEDGER_CLOSURE * record["energy_J"]["input"]

@@ -35,6 +35,12 @@ def tip_position(lk: LinkageParams, theta: Array) -> Array:
     return pin_l + r3 @ lk.bucket_tip
 
 
+def joint_positions(lk: LinkageParams, theta: Array) -> Array:
+    """[m] boom foot B, arm pin A, bucket pin L and tip M in the base frame, shape (4, 2)."""
+    _, _, r3, a, pin_l = _frames(lk, theta)
+    return jnp.stack([jnp.zeros(2), a, pin_l, pin_l + r3 @ lk.bucket_tip])
+
+
 def tip_velocity(lk: LinkageParams, theta: Array, omega: Array) -> Array:
     """[m/s] bucket tip velocity in the base frame, shape (2,)."""
     return jax.jvp(lambda t: tip_position(lk, t), (theta,), (omega,))[1]

@@ -1,0 +1,161 @@
+"""Environment throughput on this machine, every path a user can take, written as JSON.
+
+    python benchmarks/throughput.py --out benchmarks/throughput.json
+
+At the default control_dt (0.02 s) and sim_dt (2 ms) on ``jcb_micro`` / ``open_centre`` in
+``valves`` mode with uniform random actions. Each figure is the median of REPEATS timed runs
+after a warm-up run; env steps per second = batch x steps / wall time.
+
+* ``functional``: the core's ``step`` in a jitted ``lax.scan`` (vmapped over the batch);
+* ``vector_env`` / ``sb3_vec_env``: the Gymnasium VectorEnv and the SB3 VecEnv at 1,024,
+  stepped from Python with numpy actions;
+* ``sync_vector_env``: Gymnasium's ``SyncVectorEnv`` over 64 single envs (what a user gets
+  without the batched shells);
+* ``reference_solver``: one env's control steps through the adaptive float64 reference solve.
+"""
+
+import argparse
+import json
+import platform
+import statistics
+import time
+from collections.abc import Callable
+
+import gymnasium as gym
+import jax
+import numpy as np
+from jax import numpy as jnp
+
+from excavator_env.envs.core import Excavator, default_params
+from excavator_env.envs.gym_env import ExcavatorEnv, ExcavatorVectorEnv
+from excavator_env.envs.sb3 import ExcavatorVecEnv
+from excavator_env.integrate import reference_interval
+from excavator_env.rollout import as_float64
+
+SCHEMA = "excavator-gym/throughput/v1"
+MACHINE, CIRCUIT, MODE = "jcb_micro", "open_centre", "valves"
+CONTROL_DT, SIM_DT = 0.02, 0.002
+REPEATS = 5
+FUNCTIONAL = {1: 2000, 64: 200, 1024: 50, 4096: 20}  # batch -> scanned steps per run
+SHELL_STEPS = 20  # Python-driven steps per run of the vector shells
+SYNC_BATCH, SYNC_STEPS = 64, 10
+REFERENCE_STEPS = 5  # control steps through the adaptive solver per run
+
+
+def _median_wall(run: Callable[[], object]) -> tuple[float, float]:
+    """(first call incl. compile, median of REPEATS timed calls) [s]."""
+    start = time.perf_counter()
+    jax.block_until_ready(run())
+    first = time.perf_counter() - start
+    walls = []
+    for _ in range(REPEATS):
+        start = time.perf_counter()
+        jax.block_until_ready(run())
+        walls.append(time.perf_counter() - start)
+    return first, statistics.median(walls)
+
+
+def functional(core: Excavator, batch: int, steps: int) -> tuple[float, float]:
+    """(compile s, env steps per s) of a jitted, vmapped scan of the core's step."""
+    params = default_params(core)
+
+    def episode(key):
+        _, state = core.reset(key, params)
+        actions = jax.random.uniform(key, (steps, core.action_size), minval=-1.0, maxval=1.0)
+
+        def body(state, action):
+            _, state, reward, *_ = core.step(key, state, action, params)
+            return state, reward
+
+        return jax.lax.scan(body, state, actions)[1].sum()
+
+    run = jax.jit(jax.vmap(episode))
+    keys = jax.random.split(jax.random.PRNGKey(0), batch)
+    first, wall = _median_wall(lambda: run(keys))
+    return first - wall, batch * steps / wall
+
+
+def shell(env, actions: np.ndarray, step: Callable) -> float:
+    """Env steps per s of a vector shell driven from Python."""
+
+    def run():
+        for a in actions:
+            step(env, a)
+
+    _, wall = _median_wall(run)
+    return actions.shape[0] * actions.shape[1] / wall
+
+
+def reference_solver(core: Excavator) -> float:
+    """Control steps per s of one env through the adaptive float64 reference solve."""
+    with jax.enable_x64(True):
+        params = as_float64(default_params(core))
+        _, state = core.reset(jax.random.PRNGKey(0), params)
+        circuit = core.circuit
+        command = circuit.Command(spool=jnp.full(3, 0.3), speed=params.machine.drive.speed_nominal)
+        solve = jax.jit(lambda s: reference_interval(circuit, params.machine, s, command,
+                                                     CONTROL_DT)[0])  # fmt: skip
+
+        def run():
+            plant = state.plant
+            for _ in range(REFERENCE_STEPS):
+                plant = solve(plant)
+            return plant
+
+        _, wall = _median_wall(run)
+    return REFERENCE_STEPS / wall
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", default="benchmarks/throughput.json")
+    args = parser.parse_args()
+    core = Excavator.make(MACHINE, CIRCUIT, "jcmas_digging", MODE, CONTROL_DT, SIM_DT)
+    rng = np.random.default_rng(0)
+    results, compile_s = [], {}
+    for batch, steps in FUNCTIONAL.items():
+        compile_s[batch], rate = functional(core, batch, steps)
+        results.append({"path": "functional", "batch": batch, "env_steps_per_s": rate})
+        print(f"functional batch {batch}: {rate:,.0f} env steps/s")
+    for path, make in (
+        ("vector_env", lambda: ExcavatorVectorEnv(1024, MACHINE, CIRCUIT, action_mode=MODE)),
+        ("sb3_vec_env", lambda: ExcavatorVecEnv(env=ExcavatorEnv(MACHINE, CIRCUIT), num_envs=1024)),
+    ):
+        env = make()
+        env.reset(seed=0) if path == "vector_env" else env.reset()
+        actions = rng.uniform(-1, 1, (SHELL_STEPS, 1024, 3)).astype(np.float32)
+        rate = shell(env, actions, lambda e, a: e.step(a))
+        results.append({"path": path, "batch": 1024, "env_steps_per_s": rate})
+        print(f"{path} batch 1024: {rate:,.0f} env steps/s")
+    sync = gym.vector.SyncVectorEnv(
+        [lambda: ExcavatorEnv(MACHINE, CIRCUIT, action_mode=MODE)] * SYNC_BATCH
+    )
+    sync.reset(seed=0)
+    actions = rng.uniform(-1, 1, (SYNC_STEPS, SYNC_BATCH, 3)).astype(np.float32)
+    rate = shell(sync, actions, lambda e, a: e.step(a))
+    results.append({"path": "sync_vector_env", "batch": SYNC_BATCH, "env_steps_per_s": rate})
+    print(f"sync_vector_env batch {SYNC_BATCH}: {rate:,.0f} env steps/s")
+    rate = reference_solver(core)
+    results.append({"path": "reference_solver", "batch": 1, "env_steps_per_s": rate})
+    print(f"reference_solver batch 1: {rate:,.2f} env steps/s")
+    record = {
+        "schema": SCHEMA,
+        "machine": MACHINE,
+        "circuit": CIRCUIT,
+        "action_mode": MODE,
+        "control_dt": CONTROL_DT,
+        "sim_dt": SIM_DT,
+        "cpu": f"{platform.processor() or platform.machine()}, {jax.local_device_count()} "
+        f"JAX device(s), {__import__('os').cpu_count()} cores",
+        "compile_s": max(compile_s.values()),
+        "compile_s_per_batch": compile_s,
+        "repeats": REPEATS,
+        "results": results,
+    }
+    with open(args.out, "w") as fh:
+        json.dump(record, fh, indent=2)
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()

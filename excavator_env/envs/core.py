@@ -1,0 +1,372 @@
+"""The task layer: the cycle as an RL task over a plant, as pure functions of explicit params.
+
+``Excavator`` holds only static configuration (circuit, action mode, step sizes, cycle length);
+everything physical or tunable lives in :class:`EnvParams`, a pytree passed on every call, so
+``jax.vmap`` over params is domain randomisation or a sweep (gymnax 1.0's contract)::
+
+    env = Excavator.make("jcb_micro", "open_centre", "jcmas_digging", action_mode="valves")
+    params = env.default_params
+    obs, state = env.reset(key, params)
+    obs, state, reward, terminated, truncated, info = env.step(key, state, action, params)
+
+``step`` never resets; the shells (:mod:`excavator_env.envs.gym_env`,
+:mod:`excavator_env.envs.sb3`) reset as their APIs require. Actions are ``[pump, boom, arm,
+bucket]`` restricted to the mode's entries (DESIGN.md section 5), each in [-1, 1]; values outside
+are clipped. The core does not check for NaN (it runs under ``jit``); the shells do.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from types import ModuleType
+from typing import Any, NamedTuple
+
+import equinox as eqx
+import jax
+import numpy as np
+from jax import Array
+from jax import numpy as jnp
+
+from controllers import operator
+from excavator_env.circuits import get_circuit
+from excavator_env.cycles import CYCLE_KINDS, get_cycle
+from excavator_env.cycles.jcmas import inverse_kinematics
+from excavator_env.energy import LEDGER_KEYS, LOSS_KEYS, Ledger, ledger_add, ledger_init
+from excavator_env.integrate import hold_substeps, n_substeps
+from excavator_env.params import MACHINES, get_machine
+from excavator_env.params.types import MachineParams
+from excavator_env.plant import linkage
+
+ACTION_MODES = ("valves", "pump", "pump_valves")
+# which modes each circuit can take: the LS pump has no command; the EH pump needs one
+CIRCUIT_MODES = {
+    "open_centre": ("valves", "pump", "pump_valves"),  # pump entry: drive speed
+    "load_sensing": ("valves",),
+    "electro_hydraulic": ("pump", "pump_valves"),  # pump entry: displacement
+}
+PREVIEW = (5, 10, 25)  # [control steps] reference preview: 0.1, 0.2 and 0.5 s at 50 Hz
+TRACKING_BOUND = 0.03  # [-] DESIGN.md 5: RMS tracking bound, as a fraction of stroke
+LOST_TRACK = 0.25  # [-] error (fraction of stroke) at which an episode terminates: off the cycle
+OBS_SIZE = 3 + 3 + 6 + 2 + 2 + 3 * (1 + len(PREVIEW)) + 3 + 1
+OBS_BOUND = 10.0  # [-] observations are clipped to +-this: finite bounds, far past physical values
+
+
+class RewardParams(eqx.Module):
+    """``r = -sum_k w_k E_k / energy_scale - tracking * mean_i (e_i / (0.03 stroke_i))^2``."""
+
+    weights: Array  # [-] per ledger key, in LEDGER_KEYS order
+    tracking: float  # [-] weight of the tracking penalty (1 at DESIGN.md's RMS bound)
+    energy_scale: float  # [J] energy per step that counts as 1
+
+
+class RandomisationParams(eqx.Module):
+    """Per-episode randomness drawn from the reset key (all zero: the cycle as designed)."""
+
+    start_offset: int  # [control steps] the episode starts at a uniform step in [0, this]
+    start_noise: float  # [-] std of the start strokes' offset, as a fraction of stroke
+    payload_max: float  # [kg] payload at the bucket, uniform in [0, this]
+    temperature_range: float  # [K] oil temperature, uniform within +- this of the machine's
+
+
+class EnvParams(eqx.Module):
+    """Everything an episode depends on, as data."""
+
+    machine: MachineParams
+    operator: operator.OperatorParams
+    x_ref: Array  # [m] reference strokes at the end of each control step, (n_steps, 3)
+    v_ref: Array  # [m/s] (n_steps, 3)
+    theta_guess: Array  # [rad] joint angles of the cycle's first pose (branch for the start)
+    reward: RewardParams
+    randomisation: RandomisationParams
+    pressure_scale: float  # [Pa] gauge pressure that observes as 1 (the highest setting)
+    velocity_scale: Array  # [m/s] rod speed that observes as 1, (3,)
+
+
+class EnvState(eqx.Module):
+    """Plant, operator, the step index into the cycle and the episode's ledger."""
+
+    plant: Any
+    operator: operator.OperatorState
+    operator_spool: Array  # [-] the operator's spool commands for the coming step, (3,)
+    step: Array  # () int32 index of the coming control step in the cycle
+    ledger: Ledger
+    payload: Array  # [kg] this episode's payload
+    temperature: Array  # [K] this episode's oil temperature
+
+
+class StepInfo(NamedTuple):
+    """``info`` of a step: every value an array with a fixed structure (jit and vmap safe)."""
+
+    ledger_step: dict[str, Array]  # [J] this step's energies per ledger key
+    ledger: dict[str, Array]  # [J] the episode's cumulative energies
+    reward_terms: dict[str, Array]  # [-] they sum to the reward
+    residual: Array  # [J] the episode's cumulative ledger residual
+
+
+@dataclass(frozen=True)
+class Excavator:
+    """Static configuration of the task; the functional API takes :class:`EnvParams`, whose
+    reference arrays also set the episode's length."""
+
+    machine_name: str
+    circuit_name: str
+    cycle_name: str
+    action_mode: str
+    control_dt: float
+    n_sub: int
+
+    @staticmethod
+    def make(
+        machine: str = "jcb_micro",
+        circuit: str = "open_centre",
+        cycle: str = "jcmas_digging",
+        action_mode: str = "valves",
+        control_dt: float = 0.02,
+        sim_dt: float = 0.002,
+    ) -> Excavator:
+        """Check the arguments and build the static configuration; errors name the argument."""
+        if machine not in MACHINES:
+            raise ValueError(
+                f"machine: unknown {machine!r}; environments run on {sorted(MACHINES)}"
+            )
+        if circuit not in CIRCUIT_MODES:
+            raise ValueError(f"circuit: unknown {circuit!r}; known: {sorted(CIRCUIT_MODES)}")
+        if CYCLE_KINDS.get(cycle) != "tracking":
+            tracking = sorted(c for c, k in CYCLE_KINDS.items() if k == "tracking")
+            raise ValueError(
+                f"cycle: {cycle!r} is not a tracking cycle; environments run {tracking}"
+            )
+        if action_mode not in CIRCUIT_MODES[circuit]:
+            raise ValueError(
+                f"action_mode: circuit {circuit!r} takes {list(CIRCUIT_MODES[circuit])}, "
+                f"not {action_mode!r}"
+            )
+        return Excavator(
+            machine, circuit, cycle, action_mode, control_dt, n_substeps(control_dt, sim_dt)
+        )
+
+    @property
+    def circuit(self) -> ModuleType:
+        return get_circuit(self.circuit_name)
+
+    @property
+    def action_size(self) -> int:
+        return {"valves": 3, "pump": 1, "pump_valves": 4}[self.action_mode]
+
+    @property
+    def sim_dt(self) -> float:
+        return self.control_dt / self.n_sub
+
+    @property
+    def default_params(self) -> EnvParams:
+        """Params of the machine, its operator and the cycle, default reward, no randomness."""
+        return default_params(self)
+
+    def reset(self, key: Array, params: EnvParams) -> tuple[Array, EnvState]:
+        """A new episode from ``key``: start step, start pose, payload, oil temperature."""
+        return reset(self, key, params)
+
+    def step(
+        self, key: Array, state: EnvState, action: Array, params: EnvParams
+    ) -> tuple[Array, EnvState, Array, Array, Array, StepInfo]:
+        """One control step; ``(obs, state, reward, terminated, truncated, info)``, no reset."""
+        return step(self, key, state, action, params)
+
+
+def reward_params(
+    machine: MachineParams, control_dt: float, config: dict[str, Any] | None = None
+) -> RewardParams:
+    """Reward weights from ``{"weights": {ledger_key: w}, "tracking": w}`` over the defaults
+    (1 for every loss, 0 elsewhere; tracking 1). The energy scale is the machine's rated
+    hydraulic power (pump flow at the highest pressure setting) over one control step."""
+    config = dict(config or {})
+    unknown = set(config) - {"weights", "tracking"}
+    if unknown:
+        raise ValueError(f"reward: unknown keys {sorted(unknown)}; known: ['tracking', 'weights']")
+    weights = {key: 1.0 if key in LOSS_KEYS else 0.0 for key in LEDGER_KEYS}
+    for key, value in dict(config.get("weights", {})).items():
+        if key not in weights or key == "residual":
+            raise ValueError(
+                f"reward.weights.{key}: not a ledger key; known: {list(LEDGER_KEYS[:-1])}"
+            )
+        if not np.isfinite(value):
+            raise ValueError(f"reward.weights.{key}: must be finite, got {value}")
+        weights[key] = float(value)
+    tracking = float(config.get("tracking", 1.0))
+    if not (np.isfinite(tracking) and tracking >= 0.0):
+        raise ValueError(f"reward.tracking: must be finite and >= 0, got {tracking}")
+    pump = machine.ls.pump.hydraulics
+    flow = pump.displacement / (2.0 * np.pi) * machine.drive.speed_nominal  # [m^3/s]
+    power = flow * _pressure_scale(machine)  # [W]
+    return RewardParams(
+        weights=jnp.array([weights[k] for k in LEDGER_KEYS]),
+        tracking=tracking,
+        energy_scale=float(power * control_dt),
+    )
+
+
+def _pressure_scale(machine: MachineParams) -> float:
+    """[Pa] the highest gauge pressure any circuit of the machine is set to."""
+    p_t = machine.fluid.p_tank
+    reliefs = np.concatenate(
+        [np.asarray(machine.relief.p_crack), np.asarray(machine.ls.relief.p_crack)]
+    )
+    return float(np.max(reliefs) - p_t)
+
+
+def default_params(env: Excavator, reward: dict[str, Any] | None = None) -> EnvParams:
+    """:class:`EnvParams` for ``env`` with the reward config ``reward`` (:func:`reward_params`)."""
+    machine = get_machine(env.machine_name)
+    cycle = get_cycle(env.cycle_name, machine, env.control_dt)
+    cyl = machine.cylinders
+    flow = machine.ls.pump.hydraulics.displacement / (2.0 * np.pi) * machine.drive.speed_nominal
+    return EnvParams(
+        machine=machine,
+        operator=operator.default_params(machine, env.circuit_name),
+        x_ref=jnp.asarray(cycle.x_ref),
+        v_ref=jnp.asarray(cycle.v_ref),
+        theta_guess=jnp.asarray(inverse_kinematics(machine.linkage, cycle.waypoints[0])),
+        reward=reward_params(machine, env.control_dt, reward),
+        randomisation=RandomisationParams(
+            start_offset=0, start_noise=0.0, payload_max=0.0, temperature_range=0.0
+        ),
+        pressure_scale=_pressure_scale(machine),
+        velocity_scale=jnp.asarray(flow / cyl.area_b),  # the whole pump flow into one rod side
+    )
+
+
+def _episode_machine(params: EnvParams, state: EnvState) -> MachineParams:
+    """The machine with this episode's payload and oil temperature."""
+    return eqx.tree_at(
+        lambda m: (m.linkage.payload_mass, m.fluid.temperature),
+        params.machine,
+        (state.payload, state.temperature),
+    )
+
+
+def _reference(params: EnvParams, k: Array) -> tuple[Array, Array]:
+    last = params.x_ref.shape[0] - 1
+    k = jnp.minimum(k, last)
+    return params.x_ref[k], params.v_ref[k]
+
+
+def _operator_suggestion(env: Excavator, params: EnvParams, op_state, strokes: Array, k: Array):
+    x_target, v_target = _reference(params, k)
+    return operator.update(params.operator, op_state, strokes, x_target, v_target, env.control_dt)
+
+
+def _observation(
+    params: EnvParams, machine: MachineParams, state: EnvState, out: dict[str, Array]
+) -> Array:
+    """The observation vector (table in :class:`excavator_env.envs.gym_env.ExcavatorEnv`) from
+    the plant's outputs ``out``."""
+    stroke = machine.linkage.cylinder_stroke
+    p_t, p_scale = machine.fluid.p_tank, params.pressure_scale
+    n = params.x_ref.shape[0]
+    refs = [_reference(params, state.step + d)[0] for d in (0, *PREVIEW)]
+    return jnp.concatenate([
+        2.0 * out["x"] / stroke - 1.0,
+        out["v"] / params.velocity_scale,
+        (out["p_a"] - p_t) / p_scale,
+        (out["p_b"] - p_t) / p_scale,
+        jnp.stack([out["p_pump"] - p_t, out["p_ls"] - p_t]) / p_scale,
+        jnp.stack([out["alpha"], state.plant.speed / machine.drive.speed_nominal]),
+        *[2.0 * r / stroke - 1.0 for r in refs],
+        state.operator_spool,
+        jnp.reshape(state.step / n, (1,)),
+    ]).clip(-OBS_BOUND, OBS_BOUND).astype(jnp.float32)  # fmt: skip
+
+
+def reset(env: Excavator, key: Array, params: EnvParams) -> tuple[Array, EnvState]:
+    """See :meth:`Excavator.reset`."""
+    rnd, machine = params.randomisation, params.machine
+    k_offset, k_noise, k_payload, k_temp = jax.random.split(key, 4)
+    start = jax.random.randint(k_offset, (), 0, rnd.start_offset + 1)
+    stroke = machine.linkage.cylinder_stroke
+    noise = rnd.start_noise * stroke * jax.random.normal(k_noise, (3,))
+    x0 = jnp.clip(_reference(params, start)[0] + noise, 0.0, stroke)
+    payload = rnd.payload_max * jax.random.uniform(k_payload)
+    temperature = machine.fluid.temperature + rnd.temperature_range * jax.random.uniform(
+        k_temp, minval=-1.0, maxval=1.0
+    )
+    theta0 = linkage.angles_from_strokes(machine.linkage, x0, params.theta_guess)
+    blank = EnvState(
+        plant=None, operator=operator.init(params.operator), operator_spool=jnp.zeros(3),
+        step=start.astype(jnp.int32), ledger=ledger_init(), payload=payload,
+        temperature=jnp.asarray(temperature),
+    )  # fmt: skip
+    episode_machine = _episode_machine(params, blank)
+    plant = env.circuit.initial_state(episode_machine, theta0)
+    spool, op_state = _operator_suggestion(env, params, blank.operator, x0, blank.step)
+    state = eqx.tree_at(
+        lambda s: (s.plant, s.operator, s.operator_spool),
+        blank,
+        (plant, op_state, spool),
+        is_leaf=lambda x: x is None,
+    )
+    out = env.circuit.outputs(episode_machine, plant)
+    return _observation(params, episode_machine, state, out), state
+
+
+def _command(env: Excavator, params: EnvParams, state: EnvState, action: Array):
+    """Plant command from the action: spools from the action or the operator, pump entry mapped
+    to displacement [0, 1] (EH) or drive speed [min, max] (open centre)."""
+    action = jnp.clip(action, -1.0, 1.0)
+    drive = params.machine.drive
+    if env.action_mode == "pump":
+        pump, spool = action[0], state.operator_spool
+    elif env.action_mode == "pump_valves":
+        pump, spool = action[0], action[1:]
+    else:
+        pump, spool = None, action
+    speed = jnp.asarray(drive.speed_nominal)
+    circuit = env.circuit
+    if pump is None:
+        return circuit.Command(spool=spool, speed=speed)
+    fraction = 0.5 * (pump + 1.0)
+    if env.circuit_name == "electro_hydraulic":
+        return circuit.Command(spool=spool, speed=speed, displacement=fraction)
+    return circuit.Command(
+        spool=spool, speed=drive.speed_min + fraction * (drive.speed_max - drive.speed_min)
+    )
+
+
+def step(
+    env: Excavator, key: Array, state: EnvState, action: Array, params: EnvParams
+) -> tuple[Array, EnvState, Array, Array, Array, StepInfo]:
+    """See :meth:`Excavator.step`. ``key`` is unused: the plant is deterministic."""
+    del key
+    machine = _episode_machine(params, state)
+    command = _command(env, params, state, action)
+    plant, energies, _ = hold_substeps(
+        env.circuit.step, machine, state.plant, command, env.sim_dt, env.n_sub
+    )
+    ledger = ledger_add(state.ledger, energies)
+    out = env.circuit.outputs(machine, plant)
+    strokes = out["x"]
+    stroke = machine.linkage.cylinder_stroke
+    error = (strokes - _reference(params, state.step)[0]) / stroke
+    next_step = state.step + 1
+    spool, op_state = _operator_suggestion(env, params, state.operator, strokes, next_step)
+    state = eqx.tree_at(
+        lambda s: (s.plant, s.operator, s.operator_spool, s.step, s.ledger),
+        state,
+        (plant, op_state, spool, next_step, ledger),
+    )
+    rw = params.reward
+    terms = {
+        f"energy_{k}": -rw.weights[i] * energies[k] / rw.energy_scale
+        for i, k in enumerate(LEDGER_KEYS)
+    }
+    terms["tracking"] = -rw.tracking * jnp.mean((error / TRACKING_BOUND) ** 2)
+    reward = sum(terms.values())
+    terminated = jnp.any(jnp.abs(error) > LOST_TRACK)
+    truncated = next_step >= params.x_ref.shape[0]
+    info = StepInfo(
+        ledger_step=energies,
+        ledger=ledger.total,
+        reward_terms=terms,
+        residual=ledger.total["residual"],
+    )
+    obs = _observation(params, machine, state, out)
+    return obs, state, reward, terminated, truncated, info

@@ -1,0 +1,319 @@
+"""Gymnasium shells over the functional core: a single ``Env`` and a JAX-batched ``VectorEnv``."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any, ClassVar, NamedTuple
+
+import gymnasium as gym
+import jax
+import numpy as np
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+from jax import numpy as jnp
+
+from excavator_env.envs.core import OBS_BOUND, OBS_SIZE, EnvParams, Excavator, default_params
+from excavator_env.envs.core import reset as core_reset
+from excavator_env.envs.core import step as core_step
+
+ACTION_NAMES = {
+    "valves": ("boom", "arm", "bucket"),
+    "pump": ("pump",),
+    "pump_valves": ("pump", "boom", "arm", "bucket"),
+}
+SEED_BITS = 31  # unseeded resets draw their JAX seed from the env's np_random in [0, 2^31)
+# Keys are raw uint32 pairs (jax.random.PRNGKey), so that a batched select can pick between them
+
+
+def check_actions(actions: Any, shape: tuple[int, ...], mode: str) -> np.ndarray:
+    """Actions as float32, or a ValueError naming the shape or the first non-finite entry."""
+    array = np.asarray(actions, dtype=np.float32)
+    if array.shape != shape:
+        raise ValueError(f"action: shape {array.shape} given, {shape} expected (mode {mode!r})")
+    bad = np.argwhere(~np.isfinite(array))
+    if bad.size:
+        index = tuple(int(i) for i in bad[0])
+        name = ACTION_NAMES[mode][index[-1]]
+        raise ValueError(
+            f"action{list(index)} ({name}) is {array[index]}: actions must be finite, in [-1, 1]"
+        )
+    return array
+
+
+def _floats(info: dict[str, Any]) -> dict[str, Any]:
+    """One env's ``info`` as host Python floats."""
+    return jax.tree.map(float, jax.device_get(info))
+
+
+# one compiled reset and step per configuration, shared by every env of that configuration
+# (the configuration is a frozen dataclass, hashed by value)
+_reset = jax.jit(core_reset, static_argnums=0)
+_step = jax.jit(core_step, static_argnums=0)
+
+
+def _spaces(core: Excavator) -> tuple[gym.spaces.Box, gym.spaces.Box]:
+    observation = gym.spaces.Box(-OBS_BOUND, OBS_BOUND, (OBS_SIZE,), np.float32)
+    action = gym.spaces.Box(-1.0, 1.0, (core.action_size,), np.float32)
+    return observation, action
+
+
+class ExcavatorEnv(gym.Env):
+    """An excavator front on a hydraulic circuit following a JCMAS cycle with the least energy lost.
+
+    ## Description
+
+    The plant (excavator_env.circuits) integrates at ``sim_dt``, the agent acts every
+    ``control_dt``. The cycle's reference strokes come from bucket-tip waypoints
+    (docs/cycles.md). An operator controller tracks them and its spool commands are always
+    observed: in ``pump`` mode they move the spools, otherwise they are a suggestion.
+
+    ## Action space
+
+    ``Box(-1, 1, (n,), float32)``, ``[pump, boom, arm, bucket]`` restricted to the mode:
+
+    | mode | entries | circuits |
+    |---|---|---|
+    | ``valves`` | boom, arm, bucket spools (> 0 extends) | ``open_centre``, ``load_sensing`` |
+    | ``pump`` | pump | ``open_centre`` (drive speed), ``electro_hydraulic`` (displacement) |
+    | ``pump_valves`` | pump, boom, arm, bucket | ``open_centre``, ``electro_hydraulic`` |
+
+    The pump entry maps linearly onto [0, 1] of full displacement (EH) or onto [min, max] drive
+    speed (open centre, ``DriveParams``). Values outside [-1, 1] are clipped. NaN or infinite
+    entries raise a ValueError naming the entry.
+
+    ## Observation space
+
+    ``Box(-10, 10, (32,), float32)``, each entry O(1) (clipped to the bounds):
+
+    | index | observation | scaling |
+    |---|---|---|
+    | 0-2 | strokes | ``2 x / stroke - 1`` |
+    | 3-5 | rod velocities | over the whole pump flow into the rod side |
+    | 6-8, 9-11 | cap-side, rod-side chamber pressures | gauge, over the highest relief |
+    | 12, 13 | pump delivery and LS pressure | gauge, over the highest relief |
+    | 14, 15 | displacement fraction, drive speed over nominal | - |
+    | 16-18 | reference strokes now | as strokes |
+    | 19-27 | reference 0.1, 0.2, 0.5 s ahead (3 each) | as strokes |
+    | 28-30 | the operator's spool commands for this step | [-1, 1] |
+    | 31 | cycle phase | step / cycle steps |
+
+    ## Rewards
+
+    ``r = -sum_k w_k E_k / E_scale - w_tr mean_i (e_i / (0.03 stroke_i))^2``: ``E_k`` is the
+    step's energy in ledger category ``k`` [J] (DESIGN.md 4). By default ``w_k = 1`` for every
+    loss and 0 for input, actuator work and stored energy. ``E_scale`` is the machine's rated
+    hydraulic power over one step. ``e_i`` is the stroke error after the step, and ``w_tr = 1``
+    costs as much as one scale of energy at DESIGN.md's 3 % RMS tracking bound. Every term is in
+    ``info["reward_terms"]`` and they sum to the reward. ``info`` also holds ``ledger_step``,
+    ``ledger`` (the episode's cumulative energies) and ``residual``.
+
+    ## Starting state
+
+    At rest at the cycle's first pose, the chambers holding the load. ``randomisation``
+    (:class:`excavator_env.envs.core.RandomisationParams`) draws a start step, stroke noise,
+    payload and oil temperature from the reset key. All are zero by default.
+
+    ## Episode end
+
+    Truncation at the end of the cycle. Termination only if a stroke error exceeds 25 % of its
+    stroke: the front has left the cycle.
+
+    ## Arguments
+
+    ``machine`` (``jcb_micro``, ``casoli_9t``), ``circuit``, ``cycle`` (``jcmas_digging``,
+    ``jcmas_levelling``), ``action_mode``, ``reward`` (``{"weights": {ledger_key: w},
+    "tracking": w}``), ``control_dt`` [s], ``sim_dt`` [s], ``render_mode`` (``"rgb_array"``).
+
+    ## Version history
+
+    * v0: first release.
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 50}
+
+    def __init__(
+        self,
+        machine: str = "jcb_micro",
+        circuit: str = "open_centre",
+        cycle: str = "jcmas_digging",
+        action_mode: str = "valves",
+        reward: dict[str, Any] | None = None,
+        control_dt: float = 0.02,
+        sim_dt: float = 0.002,
+        render_mode: str | None = None,
+    ) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode: {render_mode!r}; supported: ['rgb_array']")
+        self.core = Excavator.make(machine, circuit, cycle, action_mode, control_dt, sim_dt)
+        self.params = default_params(self.core, reward)
+        self.observation_space, self.action_space = _spaces(self.core)
+        self.render_mode = render_mode
+        self.metadata = {**self.metadata, "render_fps": round(1.0 / control_dt)}
+        self._chain = None  # JAX key chain of this env's episodes
+        self._state = None
+
+    def set_params(self, params: EnvParams) -> None:
+        """Replace the params pytree (domain randomisation, other reward weights)."""
+        self.params = params
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        if seed is not None or self._chain is None:
+            start = seed if seed is not None else int(self.np_random.integers(2**SEED_BITS))
+            self._chain = jax.random.PRNGKey(start)
+        self._chain, key = jax.random.split(self._chain)
+        obs, self._state = _reset(self.core, key, self.params)
+        return np.asarray(obs), {}
+
+    def step(self, action):
+        if self._state is None:
+            raise RuntimeError("step before reset: call reset() first")
+        action = check_actions(action, self.action_space.shape, self.core.action_mode)
+        obs, self._state, reward, terminated, truncated, info = _step(
+            self.core, jax.random.PRNGKey(0), self._state, jnp.asarray(action), self.params
+        )
+        obs, reward, terminated, truncated = jax.device_get((obs, reward, terminated, truncated))
+        return (
+            np.asarray(obs), float(reward), bool(terminated), bool(truncated),
+            _floats(info._asdict()),
+        )  # fmt: skip
+
+    def render(self):
+        if self.render_mode != "rgb_array" or self._state is None:
+            return None
+        from excavator_env.envs.render import render_rgb
+
+        return render_rgb(self.core, self.params, self._state)
+
+
+class ExcavatorVectorEnv(VectorEnv):
+    """``num_envs`` excavators in one jitted, vmapped step with the reset fused in.
+
+    Spaces, reward and ``info`` as :class:`ExcavatorEnv`, batched; ``info`` is a dict of arrays
+    with a leading ``num_envs`` axis. ``autoreset_mode`` is ``NEXT_STEP`` (Gymnasium's default:
+    the step after an episode ends resets that env and ignores its action) or ``SAME_STEP`` (the
+    ending step returns the first observation of the next episode, the last one in
+    ``info["final_obs"]``, masked by ``info["_final_obs"]``). ``params`` may carry a leading
+    ``num_envs`` axis (per-env params) or be shared. Seeding: env ``i`` reset with seed ``s``
+    runs the episodes of an :class:`ExcavatorEnv` reset with seed ``s + i``.
+    """
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        machine: str = "jcb_micro",
+        circuit: str = "open_centre",
+        cycle: str = "jcmas_digging",
+        action_mode: str = "valves",
+        reward: dict[str, Any] | None = None,
+        control_dt: float = 0.02,
+        sim_dt: float = 0.002,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        params: EnvParams | None = None,
+        render_mode: str | None = None,
+    ) -> None:
+        if render_mode is not None:
+            raise ValueError("render_mode: the vector env does not render; use ExcavatorEnv")
+        mode = AutoresetMode(autoreset_mode)
+        if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
+            raise ValueError(f"autoreset_mode: {mode}; supported: NEXT_STEP, SAME_STEP")
+        if not (isinstance(num_envs, int) and num_envs >= 1):
+            raise ValueError(f"num_envs: must be an integer >= 1, got {num_envs!r}")
+        self.core = Excavator.make(machine, circuit, cycle, action_mode, control_dt, sim_dt)
+        self.params = default_params(self.core, reward) if params is None else params
+        self.num_envs = num_envs
+        self.metadata = {"autoreset_mode": mode, "render_modes": []}
+        self.single_observation_space, self.single_action_space = _spaces(self.core)
+        self.observation_space = batch_space(self.single_observation_space, num_envs)
+        self.action_space = batch_space(self.single_action_space, num_envs)
+        self.render_mode = None
+        self._batched = batched_functions(self.core, self.params, num_envs, mode)
+        self._carry = None
+
+    def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
+        if seed is None:
+            seed = int(np.random.default_rng().integers(2**SEED_BITS))
+        seeds = (
+            list(seed)
+            if isinstance(seed, list | tuple)
+            else [seed + i for i in range(self.num_envs)]
+        )
+        if len(seeds) != self.num_envs:
+            raise ValueError(f"seed: {len(seeds)} seeds given for {self.num_envs} envs")
+        chains = jax.vmap(jax.random.PRNGKey)(jnp.asarray(seeds, dtype=jnp.uint32))
+        obs, self._carry = self._batched.reset(chains, self.params)
+        return np.asarray(obs), {}
+
+    def step(self, actions):
+        if self._carry is None:
+            raise RuntimeError("step before reset: call reset() first")
+        actions = check_actions(actions, self.action_space.shape, self.core.action_mode)
+        obs, self._carry, reward, terminated, truncated, info = self._batched.step(
+            self._carry, jnp.asarray(actions), self.params
+        )
+        obs, reward, terminated, truncated, info = jax.device_get(
+            (obs, reward, terminated, truncated, info)
+        )
+        info = {
+            key: {k: np.asarray(v) for k, v in value.items()}
+            if isinstance(value, dict)
+            else np.asarray(value)
+            for key, value in info.items()
+        }
+        return (
+            np.asarray(obs),
+            np.asarray(reward),
+            np.asarray(terminated),
+            np.asarray(truncated),
+            info,
+        )
+
+
+class Batched(NamedTuple):
+    """The jitted batched reset and step of a vector env (shared by the SB3 shell)."""
+
+    reset: Callable
+    step: Callable
+
+
+def batched_functions(core: Excavator, params: EnvParams, num_envs: int, mode: AutoresetMode):
+    """Jitted ``reset(chains, params)`` and ``step(carry, actions, params)`` over ``num_envs``.
+
+    The carry holds each env's key chain, state and whether its last step ended an episode.
+    ``params`` with a leading ``num_envs`` axis on every leaf is per env, otherwise shared.
+    """
+    leaves = jax.tree.leaves(params)
+    per_env = all(np.ndim(x) >= 1 and np.shape(x)[0] == num_envs for x in leaves) and num_envs > 1
+    p_axis = 0 if per_env else None
+
+    def reset_one(chain, p):
+        chain, key = jax.random.split(chain)
+        obs, state = core.reset(key, p)
+        return obs, (chain, state, jnp.asarray(False))
+
+    def step_one(carry, action, p):
+        chain, state, ended = carry
+        obs, stepped, reward, terminated, truncated, info = core.step(chain, state, action, p)
+        done = terminated | truncated
+        chain_next, key = jax.random.split(chain)
+        new_obs, fresh = core.reset(key, p)
+        if mode == AutoresetMode.NEXT_STEP:
+            # the env whose last step ended an episode resets now, ignoring the action
+            pick = ended
+            out_obs = jnp.where(pick, new_obs, obs)
+            state_next = jax.tree.map(lambda a, b: jnp.where(pick, a, b), fresh, stepped)
+            zero = jnp.zeros_like(reward)
+            reward = jnp.where(pick, zero, reward)
+            terminated = jnp.where(pick, False, terminated)
+            truncated = jnp.where(pick, False, truncated)
+            carry = (jnp.where(pick, chain_next, chain), state_next, jnp.where(pick, False, done))
+            return out_obs, carry, reward, terminated, truncated, info._asdict()
+        out_obs = jnp.where(done, new_obs, obs)
+        state_next = jax.tree.map(lambda a, b: jnp.where(done, a, b), fresh, stepped)
+        carry = (jnp.where(done, chain_next, chain), state_next, jnp.asarray(False))
+        info = {**info._asdict(), "final_obs": obs, "_final_obs": done}
+        return out_obs, carry, reward, terminated, truncated, info
+
+    reset = jax.jit(jax.vmap(reset_one, in_axes=(0, p_axis)))
+    step = jax.jit(jax.vmap(step_one, in_axes=(0, 0, p_axis)))
+    return Batched(reset, step)

@@ -1,0 +1,207 @@
+"""The four shells over the functional core: ecosystem checkers, batched == looped, seeding,
+autoreset, bad actions, reward terms, and PPO training through the SB3 VecEnv."""
+
+import warnings
+
+import equinox as eqx
+import gymnasium as gym
+import jax
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env as gym_check_env
+from gymnasium.vector import AutoresetMode
+from stable_baselines3 import PPO
+from stable_baselines3.common.env_checker import check_env as sb3_check_env
+from stable_baselines3.common.env_util import make_vec_env
+
+import excavator_env  # noqa: F401  (registers the env id)
+from excavator_env.envs import ENV_ID
+from excavator_env.envs.core import CIRCUIT_MODES
+from excavator_env.envs.gym_env import ExcavatorEnv, ExcavatorVectorEnv
+from excavator_env.envs.sb3 import ExcavatorVecEnv
+from excavator_env.params import MACHINES
+
+# [-] of O(1) observations: the vmapped and the single compiled steps round differently in
+# float32 (one step: ~1e-6; over many steps the swash plate's stick-slip switch can amplify it)
+FLOAT32_ATOL = 1e-5
+SEEDED_STEPS = 5  # steps compared between vector env i and a single env seeded s + i
+REWARD_SUM_RTOL = 1e-6  # float32 sum of the terms against the reward summed in float32
+SHORT = 12  # [control steps] episodes cut to this in the autoreset tests
+N_ENVS = 4
+CASES = [(m, c, a) for m in MACHINES for c, modes in CIRCUIT_MODES.items() for a in modes]
+
+
+def _short(params, steps: int = SHORT):
+    """Params whose cycle ends after ``steps`` control steps (truncation comes from them)."""
+    refs = (params.x_ref[:steps], params.v_ref[:steps])
+    return eqx.tree_at(lambda p: (p.x_ref, p.v_ref), params, refs)
+
+
+def _random_actions(rng, shape, n):
+    return rng.uniform(-1.0, 1.0, size=(n, *shape)).astype(np.float32)
+
+
+@pytest.mark.parametrize(("machine", "circuit", "action_mode"), CASES)
+def test_gymnasium_and_sb3_checkers_pass(machine, circuit, action_mode):
+    env = gym.make(ENV_ID, machine=machine, circuit=circuit, action_mode=action_mode)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a checker's warning is a failure here
+        gym_check_env(env.unwrapped, skip_render_check=True)
+        sb3_check_env(env.unwrapped, warn=True)
+
+
+def test_a_mode_a_circuit_cannot_take_is_refused():
+    with pytest.raises(ValueError, match="action_mode"):
+        ExcavatorEnv(circuit="load_sensing", action_mode="pump")
+    with pytest.raises(ValueError, match="action_mode"):
+        ExcavatorEnv(circuit="electro_hydraulic", action_mode="valves")
+    with pytest.raises(ValueError, match="cycle"):
+        ExcavatorEnv(cycle="casoli_table3")
+
+
+@pytest.fixture(scope="module")
+def vector_and_singles():
+    """A NEXT_STEP vector env and N_ENVS single envs, 30 random steps from seed 7."""
+    vec = ExcavatorVectorEnv(N_ENVS, circuit="electro_hydraulic", action_mode="pump_valves")
+    singles = [ExcavatorEnv(circuit="electro_hydraulic", action_mode="pump_valves")
+               for _ in range(N_ENVS)]  # fmt: skip
+    actions = _random_actions(np.random.default_rng(0), vec.action_space.shape, 30)
+    return vec, singles, actions
+
+
+def _run_vector(vec, actions, seed):
+    obs, _ = vec.reset(seed=seed)
+    out = [obs]
+    for a in actions:
+        out.append(vec.step(a)[0])
+    return np.stack(out)
+
+
+def test_batched_step_equals_looped_single_steps(vector_and_singles):
+    vec, _, actions = vector_and_singles
+    _run_vector(vec, actions, seed=7)  # states well into the cycle
+    _, states, _ = vec._carry
+    core, params = vec.core, vec.params
+    batched = jax.vmap(lambda s, a: core.step(None, s, a, params)[0])(states, actions[0])
+    single = jax.jit(lambda s, a: core.step(None, s, a, params)[0])
+    for i in range(N_ENVS):
+        state_i = jax.tree.map(lambda x, i=i: x[i], states)
+        np.testing.assert_allclose(batched[i], single(state_i, actions[0][i]), atol=FLOAT32_ATOL)
+
+
+def test_vector_env_i_runs_as_a_single_env_seeded_s_plus_i(vector_and_singles):
+    vec, singles, actions = vector_and_singles
+    batched = _run_vector(vec, actions[:SEEDED_STEPS], seed=7)
+    for i, env in enumerate(singles):
+        obs, _ = env.reset(seed=7 + i)
+        looped = [obs] + [env.step(a[i])[0] for a in actions[:SEEDED_STEPS]]
+        np.testing.assert_allclose(batched[:, i], np.stack(looped), atol=FLOAT32_ATOL)
+
+
+def test_same_seed_gives_bit_identical_episodes(vector_and_singles):
+    vec, singles, actions = vector_and_singles
+    np.testing.assert_array_equal(_run_vector(vec, actions, 3), _run_vector(vec, actions, 3))
+    env = singles[0]
+    runs = []
+    for _ in range(2):
+        env.reset(seed=11)
+        runs.append(np.stack([env.step(a[0])[0] for a in actions]))
+    np.testing.assert_array_equal(runs[0], runs[1])
+
+
+@pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
+def test_autoreset_returns_the_right_final_observation(mode):
+    single = ExcavatorEnv()
+    vec = ExcavatorVectorEnv(2, autoreset_mode=mode, params=_short(single.params))
+    single.set_params(_short(single.params))
+    actions = np.zeros((SHORT + 2, 2, 3), np.float32)
+    vec.reset(seed=5)
+    single.reset(seed=5)
+    for _ in range(SHORT):
+        last = single.step(actions[0, 0])[0]
+    for k in range(SHORT):
+        obs, _, terminated, truncated, info = vec.step(actions[k])
+    assert truncated.all() and not terminated.any()
+    if mode == AutoresetMode.SAME_STEP:
+        # the last observation is in info; the returned one starts the next episode (phase 0)
+        np.testing.assert_allclose(info["final_obs"][0], last, atol=FLOAT32_ATOL)
+        assert info["_final_obs"].all()
+        assert obs[0][-1] == 0.0
+    else:
+        # the last observation is returned; the next step resets, ignores the action, pays 0
+        np.testing.assert_allclose(obs[0], last, atol=FLOAT32_ATOL)
+        obs, reward, terminated, truncated, _ = vec.step(actions[SHORT])
+        assert obs[0][-1] == 0.0 and (reward == 0.0).all()
+        assert not (terminated | truncated).any()
+
+
+def test_nan_or_inf_actions_name_the_entry():
+    env = ExcavatorEnv(action_mode="pump_valves")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"action\[2\] \(arm\) is nan"):
+        env.step(np.array([0.0, 0.0, np.nan, 0.0], np.float32))
+    with pytest.raises(ValueError, match=r"shape"):
+        env.step(np.zeros(3, np.float32))
+    vec = ExcavatorVecEnv(env=ExcavatorEnv(), num_envs=2)
+    vec.reset()
+    with pytest.raises(ValueError, match=r"action\[1, 0\] \(boom\) is inf"):
+        vec.step(np.array([[0, 0, 0], [np.inf, 0, 0]], np.float32))
+
+
+def test_out_of_range_actions_are_clipped():
+    env = ExcavatorEnv()
+    results = []
+    for scale in (1.0, 7.0):
+        env.reset(seed=2)
+        results.append([env.step(np.array([scale, -scale, 0.5], np.float32))[0]
+                        for _ in range(5)])  # fmt: skip
+    np.testing.assert_array_equal(np.stack(results[0]), np.stack(results[1]))
+
+
+def test_reward_terms_sum_to_the_reward_and_info_has_the_ledger():
+    env = ExcavatorEnv(reward={"weights": {"input": 0.5}, "tracking": 2.0})
+    env.reset(seed=0)
+    for _ in range(10):
+        _, reward, _, _, info = env.step(env.action_space.sample())
+        terms = info["reward_terms"]
+        assert sum(terms.values()) == pytest.approx(reward, rel=REWARD_SUM_RTOL)
+        assert terms["energy_input"] < 0.0 and terms["energy_pav"] <= 0.0
+        assert set(info) == {"ledger_step", "ledger", "reward_terms", "residual"}
+    assert info["ledger"]["input"] > info["ledger_step"]["input"] > 0.0
+    with pytest.raises(ValueError, match=r"reward\.weights\.nope"):
+        ExcavatorEnv(reward={"weights": {"nope": 1.0}})
+
+
+def test_render_draws_an_image():
+    env = gym.make(ENV_ID, render_mode="rgb_array")
+    env.reset(seed=0)
+    image = env.render()
+    assert image.dtype == np.uint8 and image.ndim == 3 and image.shape[2] == 3
+    assert image.std() > 0.0  # not a blank canvas
+
+
+def test_make_vec_entry_point_and_per_env_params():
+    env = gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="vector_entry_point")
+    assert isinstance(env.unwrapped, ExcavatorVectorEnv)
+    assert env.unwrapped.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
+    base = env.unwrapped.params
+    hot = eqx.tree_at(
+        lambda p: p.machine.fluid.temperature, base, base.machine.fluid.temperature + 20.0
+    )
+    stacked = jax.tree.map(lambda a, b: np.stack([np.asarray(a), np.asarray(b)]), base, hot)
+    vec = ExcavatorVectorEnv(2, params=stacked)
+    vec.reset(seed=0)
+    obs, *_ = vec.step(np.full((2, 3), 0.5, np.float32))
+    assert not np.allclose(obs[0], obs[1])  # thinner oil, other pressures
+
+
+def test_sb3_vec_env_trains_ppo():
+    venv = make_vec_env(ENV_ID, n_envs=8, vec_env_cls=ExcavatorVecEnv, seed=0,
+                        env_kwargs={"circuit": "open_centre", "action_mode": "pump"})  # fmt: skip
+    model = PPO("MlpPolicy", venv, n_steps=128, batch_size=256, n_epochs=2, seed=0, device="cpu")
+    model.learn(total_timesteps=2048)
+    assert model.num_timesteps >= 2048
+    obs = venv.reset()
+    action, _ = model.predict(obs, deterministic=True)
+    _, reward, _, infos = venv.step(action)
+    assert np.all(np.isfinite(reward)) and len(infos) == 8
