@@ -75,7 +75,7 @@ class ExcavatorVecEnv(VecEnv):
         obs, reward, terminated, truncated, final = jax.device_get(
             (obs, reward, terminated, truncated, info["final_obs"])
         )
-        reward = np.asarray(reward, dtype=np.float32)
+        reward = np.array(reward, dtype=np.float32)  # writable: SB3 bootstraps truncations in it
         done = np.asarray(terminated) | np.asarray(truncated)
         self._returns += reward
         self._lengths += 1

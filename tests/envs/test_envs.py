@@ -196,11 +196,18 @@ def test_make_vec_entry_point_and_per_env_params():
 
 
 def test_sb3_vec_env_trains_ppo():
-    venv = make_vec_env(ENV_ID, n_envs=8, vec_env_cls=ExcavatorVecEnv, seed=0,
+    """PPO for a few thousand steps on episodes cut short, so that SB3's terminal path (the
+    bootstrapped truncation, ``terminal_observation``, ``episode``) runs many times."""
+    made = make_vec_env(ENV_ID, n_envs=8, vec_env_cls=ExcavatorVecEnv, seed=0,
                         env_kwargs={"circuit": "open_centre", "action_mode": "pump"})  # fmt: skip
+    assert isinstance(made, ExcavatorVecEnv) and made.num_envs == 8
+    env = ExcavatorEnv(circuit="open_centre", action_mode="pump")
+    env.set_params(_short(env.params, 40))
+    venv = ExcavatorVecEnv(env=env, num_envs=8)
     model = PPO("MlpPolicy", venv, n_steps=128, batch_size=256, n_epochs=2, seed=0, device="cpu")
-    model.learn(total_timesteps=2048)
-    assert model.num_timesteps >= 2048
+    model.learn(total_timesteps=3072)
+    assert model.num_timesteps >= 3072
+    assert len(model.ep_info_buffer) >= 8  # episodes ended and were logged
     obs = venv.reset()
     action, _ = model.predict(obs, deterministic=True)
     _, reward, _, infos = venv.step(action)
