@@ -18,6 +18,12 @@ AGREEMENT_REL = 0.01  # DESIGN.md section 3: 1 % of max(|E_k|, floor) ...
 AGREEMENT_FLOOR = 0.01  # ... with the floor at 1 % of input (keeps near-zero categories honest)
 
 
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Run the environment tests last: they load torch (through stable-baselines3), and with
+    torch loaded XLA aborted compiling the float64 reference solve in the same process."""
+    items.sort(key=lambda item: "tests/envs/" in item.nodeid)
+
+
 def assert_ledgers_agree(result: dict, reference: dict) -> None:
     """DESIGN.md section 3's convergence and reference tolerance on every category but residual."""
     for key in LEDGER_KEYS:

@@ -291,29 +291,48 @@ def batched_functions(core: Excavator, params: EnvParams, num_envs: int, mode: A
         obs, state = core.reset(key, p)
         return obs, (chain, state, jnp.asarray(False))
 
-    def step_one(carry, action, p):
-        chain, state, ended = carry
-        obs, stepped, reward, terminated, truncated, info = core.step(chain, state, action, p)
-        done = terminated | truncated
+    def fresh_one(chain, p):
         chain_next, key = jax.random.split(chain)
-        new_obs, fresh = core.reset(key, p)
+        return (chain_next, *core.reset(key, p))
+
+    def step_one(state, action, p):
+        obs, state, reward, terminated, truncated, info = core.step(None, state, action, p)
+        return obs, state, reward, terminated, truncated, info._asdict()
+
+    batched_step = jax.vmap(step_one, in_axes=(0, 0, p_axis))
+    batched_fresh = jax.vmap(fresh_one, in_axes=(0, p_axis))
+
+    def step(carry, actions, params):
+        chain, state, ended = carry
+        obs, stepped, reward, terminated, truncated, info = batched_step(state, actions, params)
+        done = terminated | truncated
+        # NEXT_STEP resets the envs whose last step ended an episode; SAME_STEP those ending now
+        pick = ended if mode == AutoresetMode.NEXT_STEP else done
+
+        def select(a, b):
+            return jnp.where(jnp.reshape(pick, pick.shape + (1,) * (a.ndim - 1)), a, b)
+
+        def with_resets(_):
+            chain_next, new_obs, fresh = batched_fresh(chain, params)
+            return (
+                select(chain_next, chain),
+                select(new_obs, obs),
+                jax.tree.map(select, fresh, stepped),
+            )
+
+        # a reset costs about a step: compute it only in the steps where some env needs one
+        chain, out_obs, state = jax.lax.cond(
+            jnp.any(pick), with_resets, lambda _: (chain, obs, stepped), None
+        )
         if mode == AutoresetMode.NEXT_STEP:
-            # the env whose last step ended an episode resets now, ignoring the action
-            pick = ended
-            out_obs = jnp.where(pick, new_obs, obs)
-            state_next = jax.tree.map(lambda a, b: jnp.where(pick, a, b), fresh, stepped)
-            zero = jnp.zeros_like(reward)
-            reward = jnp.where(pick, zero, reward)
-            terminated = jnp.where(pick, False, terminated)
-            truncated = jnp.where(pick, False, truncated)
-            carry = (jnp.where(pick, chain_next, chain), state_next, jnp.where(pick, False, done))
-            return out_obs, carry, reward, terminated, truncated, info._asdict()
-        out_obs = jnp.where(done, new_obs, obs)
-        state_next = jax.tree.map(lambda a, b: jnp.where(done, a, b), fresh, stepped)
-        carry = (jnp.where(done, chain_next, chain), state_next, jnp.asarray(False))
-        info = {**info._asdict(), "final_obs": obs, "_final_obs": done}
-        return out_obs, carry, reward, terminated, truncated, info
+            # the resetting envs ignore their action: no reward, no flags, an empty step's info
+            reward = jnp.where(pick, 0.0, reward)
+            terminated, truncated = terminated & ~pick, truncated & ~pick
+            info = jax.tree.map(lambda x: select(jnp.zeros_like(x), x), info)
+            return out_obs, (chain, state, done & ~pick), reward, terminated, truncated, info
+        info = {**info, "final_obs": obs, "_final_obs": done}
+        return out_obs, (chain, state, jnp.zeros_like(done)), reward, terminated, truncated, info
 
     reset = jax.jit(jax.vmap(reset_one, in_axes=(0, p_axis)))
-    step = jax.jit(jax.vmap(step_one, in_axes=(0, 0, p_axis)))
+    step = jax.jit(step)
     return Batched(reset, step)

@@ -1,5 +1,10 @@
 """The four shells over the functional core: ecosystem checkers, batched == looped, seeding,
-autoreset, bad actions, reward terms, and PPO training through the SB3 VecEnv."""
+autoreset, bad actions, reward terms, and PPO training through the SB3 VecEnv.
+
+stable-baselines3 (and with it torch) is imported inside the tests that need it, and
+tests/conftest.py runs this directory last: with torch loaded, XLA aborted while compiling the
+float64 reference solve of tests/test_reference_solve.py in the same process.
+"""
 
 import warnings
 
@@ -10,15 +15,11 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env as gym_check_env
 from gymnasium.vector import AutoresetMode
-from stable_baselines3 import PPO
-from stable_baselines3.common.env_checker import check_env as sb3_check_env
-from stable_baselines3.common.env_util import make_vec_env
 
 import excavator_env  # noqa: F401  (registers the env id)
 from excavator_env.envs import ENV_ID
 from excavator_env.envs.core import CIRCUIT_MODES
 from excavator_env.envs.gym_env import ExcavatorEnv, ExcavatorVectorEnv
-from excavator_env.envs.sb3 import ExcavatorVecEnv
 from excavator_env.params import MACHINES
 
 # [-] of O(1) observations: the vmapped and the single compiled steps round differently in
@@ -43,6 +44,8 @@ def _random_actions(rng, shape, n):
 
 @pytest.mark.parametrize(("machine", "circuit", "action_mode"), CASES)
 def test_gymnasium_and_sb3_checkers_pass(machine, circuit, action_mode):
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
     env = gym.make(ENV_ID, machine=machine, circuit=circuit, action_mode=action_mode)
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # a checker's warning is a failure here
@@ -136,6 +139,8 @@ def test_autoreset_returns_the_right_final_observation(mode):
 
 
 def test_nan_or_inf_actions_name_the_entry():
+    from excavator_env.envs.sb3 import ExcavatorVecEnv
+
     env = ExcavatorEnv(action_mode="pump_valves")
     env.reset(seed=0)
     with pytest.raises(ValueError, match=r"action\[2\] \(arm\) is nan"):
@@ -198,6 +203,11 @@ def test_make_vec_entry_point_and_per_env_params():
 def test_sb3_vec_env_trains_ppo():
     """PPO for a few thousand steps on episodes cut short, so that SB3's terminal path (the
     bootstrapped truncation, ``terminal_observation``, ``episode``) runs many times."""
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.env_util import make_vec_env
+
+    from excavator_env.envs.sb3 import ExcavatorVecEnv
+
     made = make_vec_env(ENV_ID, n_envs=8, vec_env_cls=ExcavatorVecEnv, seed=0,
                         env_kwargs={"circuit": "open_centre", "action_mode": "pump"})  # fmt: skip
     assert isinstance(made, ExcavatorVecEnv) and made.num_envs == 8
