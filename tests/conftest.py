@@ -1,5 +1,8 @@
 """Shared fixtures: simulated cycles, compiled once per cycle and step size."""
 
+import gc
+
+import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -18,10 +21,14 @@ AGREEMENT_REL = 0.01  # DESIGN.md section 3: 1 % of max(|E_k|, floor) ...
 AGREEMENT_FLOOR = 0.01  # ... with the floor at 1 % of input (keeps near-zero categories honest)
 
 
-def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
-    """Run the environment tests last: they load torch (through stable-baselines3), and with
-    torch loaded XLA aborted compiling the float64 reference solve in the same process."""
-    items.sort(key=lambda item: "tests/envs/" in item.nodeid)
+@pytest.fixture(autouse=True, scope="module")
+def _free_compiled_programs():
+    """Drop every compiled program after each test module. One process compiling the whole
+    suite's programs aborted inside XLA's compiler (twice, at different tests, late in the
+    run), as a process does that runs out of memory mappings; no module needs another's."""
+    yield
+    jax.clear_caches()
+    gc.collect()
 
 
 def assert_ledgers_agree(result: dict, reference: dict) -> None:

@@ -1,9 +1,8 @@
 """The four shells over the functional core: ecosystem checkers, batched == looped, seeding,
 autoreset, bad actions, reward terms, and PPO training through the SB3 VecEnv.
 
-stable-baselines3 (and with it torch) is imported inside the tests that need it, and
-tests/conftest.py runs this directory last: with torch loaded, XLA aborted while compiling the
-float64 reference solve of tests/test_reference_solve.py in the same process.
+stable-baselines3 (and with it torch) is imported inside the tests that need it, so that the
+rest of the suite runs without torch loaded.
 """
 
 import warnings
@@ -222,3 +221,18 @@ def test_sb3_vec_env_trains_ppo():
     action, _ = model.predict(obs, deterministic=True)
     _, reward, _, infos = venv.step(action)
     assert np.all(np.isfinite(reward)) and len(infos) == 8
+
+
+def test_episode_randomness_comes_from_the_reset_key():
+    env = ExcavatorEnv()
+    randomised = eqx.tree_at(
+        lambda p: (p.randomisation.start_offset, p.randomisation.start_noise,
+                   p.randomisation.payload_max),
+        env.params, (50, 0.01, 20.0),
+    )  # fmt: skip
+    env.set_params(randomised)
+    first = [env.reset(seed=s)[0] for s in (1, 2)]
+    again = env.reset(seed=1)[0]
+    np.testing.assert_array_equal(first[0], again)
+    assert not np.allclose(first[0], first[1])
+    assert 0 < env._state.payload < 20.0 and 0 <= int(env._state.step) <= 50
