@@ -13,13 +13,13 @@ with the reason for the value.
 import numpy as np
 from jax import numpy as jnp
 
+from excavator_env.params.sets.parts import P_ATM, vg46_oil
 from excavator_env.params.types import (
     BenchLoadParams,
     BenchParams,
     DriveParams,
     EhActuatorParams,
     FlowSharingParams,
-    FluidParams,
     GearPumpParams,
     HoseParams,
     KarnoppParams,
@@ -34,7 +34,6 @@ from excavator_env.plant.orifice import kv_from_nominal
 LPM = 1.0 / 60000.0  # [m^3/s] per l/min
 MPA = 1.0e6  # [Pa]
 RPM = 2.0 * np.pi / 60.0  # [rad/s] per r/min
-P_ATM = 1.013e5  # [Pa]
 D_MAX = 84.0e-6  # [m^3/rev] Casappa MVP60-84 [S:000 T1, S:001 T1]
 MU_50 = 0.0256  # [Pa s] VG 46 at 50 C (Walther, physics.md 3.3): the loss fit's reference point
 
@@ -59,16 +58,7 @@ def rotating_group_losses(displacement: float, mu: float) -> GearPumpParams:
 
 def parameters() -> BenchParams:
     """Parameter set of the seed 001 rig."""
-    fluid = FluidParams(
-        temperature=323.15,  # [K] [estimate] rig oil held at 50 C (seeds log it, values unstated)
-        nu_40=46.0e-6,  # [m^2/s] ISO VG 46 [V: physics.md 3.3]
-        nu_100=6.8e-6,  # [m^2/s]
-        density_15=875.0,  # [kg/m^3] [estimate] VG 46 mineral oil
-        expansion=7.0e-4,  # [1/K] [estimate]
-        bulk_modulus=1.5e9,  # [Pa] [estimate] seed 000's 1.7 GPa oil with entrained air
-        p_tank=P_ATM,
-        p_vapour=1.0e3,  # [Pa] [estimate]
-    )
+    fluid = vg46_oil(323.15)  # [K] [estimate] rig oil held at 50 C (seeds log it, values unstated)
     pump = SwashPumpParams(
         hydraulics=rotating_group_losses(D_MAX, MU_50),
         alpha_max=0.31,  # [rad] [estimate] 18 deg, usual full swash of open-circuit pumps

@@ -17,13 +17,12 @@ import numpy as np
 from jax import numpy as jnp
 
 from excavator_env.params.sets import bench_two_sections
-from excavator_env.params.sets.parts import exact_geometry, hoses
+from excavator_env.params.sets.parts import P_ATM, exact_geometry, hoses, vg46_oil
 from excavator_env.params.types import (
     CylinderParams,
     DriveParams,
     DutyCycleParams,
     FlowSharingParams,
-    FluidParams,
     LineParams,
     LinkageParams,
     LsHardware,
@@ -40,7 +39,6 @@ from excavator_env.plant.orifice import kv_from_nominal
 LPM = 1.0 / 60000.0  # [m^3/s] per l/min
 MPA = 1.0e6  # [Pa]
 RPM = 2.0 * np.pi / 60.0  # [rad/s] per r/min
-P_ATM = 1.013e5  # [Pa]
 
 # [estimate] eXact template x 1.8: boom 3.69 m, arm 1.89 m, bucket 1.02 m, inside the 8-10 t
 # ranges (3.5-3.9, 1.6-2.1, 0.9-1.0 m [U: physics.md 3.2]); strokes 0.72 / 0.92 / 0.76 m
@@ -86,16 +84,7 @@ def _ls_hardware() -> LsHardware:
 
 def parameters() -> MachineParams:
     """Parameter set of the 9.5 t excavator."""
-    fluid = FluidParams(
-        temperature=323.15,  # [K] [estimate] 50 C, a machine at working temperature
-        nu_40=46.0e-6,  # [m^2/s] ISO VG 46 [V: physics.md 3.3]
-        nu_100=6.8e-6,  # [m^2/s]
-        density_15=875.0,  # [kg/m^3] [estimate] VG 46 mineral oil
-        expansion=7.0e-4,  # [1/K] [estimate]
-        bulk_modulus=1.5e9,  # [Pa] [estimate] seed 000's 1.7 GPa oil with entrained air
-        p_tank=P_ATM,
-        p_vapour=1.0e3,  # [Pa] [estimate]
-    )
+    fluid = vg46_oil(323.15)  # [K] [estimate] 50 C, a machine at working temperature
 
     # Work lines [estimate: ID 12-20 mm, 2-6 m per line, physics.md 3.2 [U]]: 3/4 in to boom and
     # arm, 5/8 in to the bucket; 2-wire braid walls

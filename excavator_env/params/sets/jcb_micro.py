@@ -16,13 +16,12 @@ import numpy as np
 from jax import numpy as jnp
 
 from excavator_env.params.sets import bench_two_sections
-from excavator_env.params.sets.parts import exact_geometry, hoses
+from excavator_env.params.sets.parts import P_ATM, exact_geometry, hoses, vg46_oil
 from excavator_env.params.types import (
     CylinderParams,
     DriveParams,
     DutyCycleParams,
     FlowSharingParams,
-    FluidParams,
     GearPumpParams,
     KarnoppParams,
     LineParams,
@@ -41,7 +40,6 @@ from excavator_env.plant.orifice import kv_from_nominal
 LPM = 1.0 / 60000.0  # [m^3/s] per l/min, used only to state catalogue values
 MPA = 1.0e6  # [Pa]
 RPM = 2.0 * np.pi / 60.0  # [rad/s] per r/min
-P_ATM = 1.013e5  # [Pa] absolute tank pressure
 
 WORK_LINE_LENGTHS = (1.5, 2.5, 3.2)  # [m] valve to boom, arm, bucket cylinder [estimate]
 
@@ -118,18 +116,7 @@ def parameters(calibrated: dict[str, float] | None = None) -> MachineParams:
     """Parameter set of the JCB micro excavator; ``calibrated`` overrides the fitted vector."""
     cal = {**CALIBRATED, **(calibrated or {})}
 
-    fluid = FluidParams(
-        temperature=cal["fluid.temperature"],  # [K] [calibrated] seed 004 gives no oil temperature
-        nu_40=46.0e-6,  # [m^2/s] ISO VG 46 [V: physics.md 3.3]
-        nu_100=6.8e-6,  # [m^2/s] VG 46 with VI ~ 100 [V: physics.md 3.3]
-        density_15=875.0,  # [kg/m^3] [estimate] VG 46 mineral oils list 0.87-0.88 g/ml at 15 C
-        expansion=7.0e-4,  # [1/K] [estimate] mineral oil, 6.5-7.5e-4 1/K
-        # [estimate] seed 000's 1.7 GPa mineral oil with a trace of entrained air; hose walls add
-        # their compliance (HoseParams.wall_modulus), so lines come out at 0.5-1 GPa (physics 3.3)
-        bulk_modulus=1.5e9,  # [Pa]
-        p_tank=P_ATM,  # [Pa]
-        p_vapour=1.0e3,  # [Pa] [estimate] mineral oil at 50 C is far below 1 kPa
-    )
+    fluid = vg46_oil(cal["fluid.temperature"])  # [K] [calibrated] seed 004 gives no oil temperature
 
     # Work-line hoses [estimate]: 1/4 in bore (the smallest hydraulic hose, what a sub-1 t front
     # carries; total hose mass 1.7 kg in seed 004 Table 4); lengths from the valve along the front

@@ -2,7 +2,25 @@
 
 from jax import numpy as jnp
 
-from excavator_env.params.types import HoseParams
+from excavator_env.params.types import FluidParams, HoseParams
+
+P_ATM = 1.013e5  # [Pa] absolute tank (atmospheric) pressure
+
+
+def vg46_oil(temperature: float) -> FluidParams:
+    """ISO VG 46 mineral hydraulic oil held at ``temperature`` [K], as every set uses it."""
+    return FluidParams(
+        temperature=temperature,
+        nu_40=46.0e-6,  # [m^2/s] ISO VG 46 [V: physics.md 3.3]
+        nu_100=6.8e-6,  # [m^2/s] VG 46 with VI ~ 100 [V: physics.md 3.3]
+        density_15=875.0,  # [kg/m^3] [estimate] VG 46 mineral oils list 0.87-0.88 g/ml at 15 C
+        expansion=7.0e-4,  # [1/K] [estimate] mineral oil, 6.5-7.5e-4 1/K
+        # [estimate] seed 000's 1.7 GPa mineral oil with a trace of entrained air; hose walls add
+        # their compliance (HoseParams.wall_modulus), so lines come out at 0.5-1 GPa (physics 3.3)
+        bulk_modulus=1.5e9,  # [Pa]
+        p_tank=P_ATM,  # [Pa]
+        p_vapour=1.0e3,  # [Pa] [estimate] mineral oil at 50 C is far below 1 kPa
+    )
 
 
 def hoses(
