@@ -195,14 +195,18 @@ def reward_params(
     tracking = float(config.get("tracking", 1.0))
     if not (np.isfinite(tracking) and tracking >= 0.0):
         raise ValueError(f"reward.tracking: must be finite and >= 0, got {tracking}")
-    pump = machine.ls.pump.hydraulics
-    flow = pump.displacement / (2.0 * np.pi) * machine.drive.speed_nominal  # [m^3/s]
-    power = flow * _pressure_scale(machine)  # [W]
+    power = _rated_flow(machine) * _pressure_scale(machine)  # [W]
     return RewardParams(
         weights=jnp.array([weights[k] for k in LEDGER_KEYS]),
         tracking=tracking,
         energy_scale=float(power * control_dt),
     )
+
+
+def _rated_flow(machine: MachineParams) -> float:
+    """[m^3/s] the variable pump's ideal full-stroke flow at the nominal drive speed."""
+    displacement = machine.ls.pump.hydraulics.displacement
+    return displacement / (2.0 * np.pi) * machine.drive.speed_nominal
 
 
 def _pressure_scale(machine: MachineParams) -> float:
@@ -219,7 +223,6 @@ def default_params(env: Excavator, reward: dict[str, Any] | None = None) -> EnvP
     machine = get_machine(env.machine_name)
     cycle = get_cycle(env.cycle_name, machine, env.control_dt)
     cyl = machine.cylinders
-    flow = machine.ls.pump.hydraulics.displacement / (2.0 * np.pi) * machine.drive.speed_nominal
     return EnvParams(
         machine=machine,
         operator=operator.default_params(machine, env.circuit_name),
@@ -231,7 +234,8 @@ def default_params(env: Excavator, reward: dict[str, Any] | None = None) -> EnvP
             start_offset=0, start_noise=0.0, payload_max=0.0, temperature_range=0.0
         ),
         pressure_scale=_pressure_scale(machine),
-        velocity_scale=jnp.asarray(flow / cyl.area_b),  # the whole pump flow into one rod side
+        # the whole pump flow into one rod side
+        velocity_scale=jnp.asarray(_rated_flow(machine) / cyl.area_b),
     )
 
 
