@@ -1,6 +1,15 @@
-"""Named strategies: a circuit plus the controllers that drive it (DESIGN.md section 5)."""
+"""Named strategies: a circuit plus the controllers that drive it (DESIGN.md section 5).
+
+``kind`` says what a strategy is in a comparison: a ``baseline`` (the fixed names of DESIGN.md:
+machines as they are built), a ``reference`` (a law that frames the comparison but is not a
+product, here :mod:`controllers.flow_matching`). The ``ideal_bound`` is not simulated at all: it
+is computed from the cycle by :mod:`baselines.ideal_bound` and reported with ``"kind": "bound"``.
+"""
 
 from dataclasses import dataclass
+from types import ModuleType
+
+from controllers import flow_matching, pump_margin
 
 
 @dataclass(frozen=True)
@@ -9,33 +18,47 @@ class Strategy:
 
     name: str
     circuit: str
+    kind: str  # "baseline" or "reference"
     description: str
-    pump_law: str | None = None  # module in ``controllers`` that commands the pump, if any
+    pump_law: ModuleType | None = None  # init/update module that commands the displacement
 
 
 STRATEGIES: dict[str, Strategy] = {
     "fixed_pump_open_centre": Strategy(
         name="fixed_pump_open_centre",
         circuit="open_centre",
-        description="gear pumps at constant drive speed into the PVG 32 open-centre group; "
-        "the operator moves the spools",
+        kind="baseline",
+        description="fixed pump at constant drive speed into the PVG 32 open-centre group with "
+        "its PAV; the operator moves the spools",
     ),
     "classic_load_sensing": Strategy(
         name="classic_load_sensing",
         circuit="load_sensing",
+        kind="baseline",
         description="hydromechanical LS pump (FC margin, PC cut-off) into the flow-sharing "
         "block; the operator moves the spools",
     ),
-    "proportional_margin": Strategy(
-        name="proportional_margin",
+    "pump_margin_pid": Strategy(
+        name="pump_margin_pid",
         circuit="electro_hydraulic",
-        description="electro-hydraulic pump, displacement from a proportional law on the "
-        "measured margin (controllers/pump_margin.py); the operator moves the spools",
-        pump_law="pump_margin",
+        kind="baseline",
+        description="electro-hydraulic pump whose displacement a PID sets from the measured "
+        "margin (controllers/pump_margin.py); the operator moves the spools",
+        pump_law=pump_margin,
+    ),
+    "flow_matching": Strategy(
+        name="flow_matching",
+        circuit="electro_hydraulic",
+        kind="reference",
+        description="electro-hydraulic pump commanded from the operator's flow demand, no margin "
+        "loop, an over-supply limiter (controllers/flow_matching.py)",
+        pump_law=flow_matching,
     ),
 }
+BASELINES = tuple(name for name, s in STRATEGIES.items() if s.kind == "baseline")
+BOUND = "ideal_bound"  # lossless supply of each actuator's gross positive work
 DEFAULT_STRATEGY = {
     "open_centre": "fixed_pump_open_centre",
     "load_sensing": "classic_load_sensing",
-    "electro_hydraulic": "proportional_margin",
+    "electro_hydraulic": "pump_margin_pid",
 }

@@ -1,20 +1,30 @@
-"""The ``proportional_margin`` pump law for the electro-hydraulic circuit, an ``init``/``update``
+"""The ``pump_margin_pid`` pump law for the electro-hydraulic circuit, an ``init``/``update``
 pair in the style of optax.
 
-Displacement target ``u* = clip(bias + (margin_set - (p_pump - p_LS)) / band, 0, u_max)``, a
-proportional law on the measured delivery and LS pressures, reached through a first-order
-command filter of time constant ``filter_time``. ``u_max = clip((p_limit - p_pump) /
-limit_band, 0, 1)`` is the controller's pressure limiter: against a stalled actuator the margin
-cannot be met, and without it the command winds up to full stroke behind the pump's hydraulic
-cut-off and the plate races up when the stall ends. Being proportional, it holds the margin with a
-documented droop: at command ``u`` the margin sits ``(u - bias) * band`` below its set point.
+A discrete PID on the measured margin error ``e = margin_set - (p_pump - p_LS)``, sampled every
+``control_dt``, in velocity form with its gains scheduled on the command:
 
-Why the filter: with the spools nearly shut the gallery fills within one control interval, so
-the margin answers a command change within a sample with a slope ``S`` of tens of MPa per unit
-command. The unfiltered law then swings between its limits every other sample (a period-2 limit
-cycle: the loop gain ``S / band`` is far above 2). Filtered, the loop is stable while
-``beta (1 + S / band) < 2`` with ``beta = 1 - exp(-dt / filter_time)``. The baselines' PID
-replaces this law.
+    u_k = clip(u_{k-1} + g(u_{k-1}) [kp (e_k - e_{k-1}) + ki dt e_k + D_k - D_{k-1}], 0, u_max)
+
+with the filtered derivative ``D_k = a D_{k-1} + (1 - a) kd (e_k - e_{k-1}) / dt``,
+``a = exp(-dt / derivative_time)``, and the schedule ``g(u) = max(u, schedule_floor)``. Why the
+schedule: through the compensated sections ``dQ/d(margin) = Q / (2 margin)`` (orifice law), so
+the margin's sensitivity to displacement scales as ``1 / Q``: a fixed-gain loop fast enough at
+full flow is unstable when fine metering, and one stable there takes seconds to follow a lever
+at full flow. Gains per unit command keep the loop gain nearly constant over the flow range
+(the design script prints it). Frozen at an equilibrium (``e = 0``) the law is the PID
+``g(u) (kp + ki dt z / (z - 1) + D(z))`` that the design analyses. The velocity form needs no
+separate anti-windup: the command itself is clipped.
+
+``u_max = clip((p_limit - p_pump) / limit_band, 0, 1)`` is the controller's pressure limiter:
+against a stalled actuator the margin cannot be met, and without it the command would wind up to
+full stroke behind the pump's hydraulic cut-off.
+
+The gains come from ``experiments/design_pump_margin_pid.py``, a loop-shaping design with
+python-control on linearisations of the pump side
+(:func:`excavator_env.circuits.load_sensing.pump_side_rates`) with the zero-order hold and one
+sample of delay; :mod:`controllers.pump_margin_design` holds the analysis and the operating
+points.
 """
 
 from typing import NamedTuple
@@ -25,53 +35,89 @@ from jax import numpy as jnp
 
 from excavator_env.params.types import MachineParams
 
+# [1/Pa, 1/(Pa s), s/Pa] the design's gains per machine (experiments/design_pump_margin_pid.py)
+DESIGNED_GAINS = {
+    "jcb_micro": (1e-7, 3.98e-6, 1e-9),
+    "casoli_9t": (5e-8, 3.98e-6, 3e-9),
+}
+DERIVATIVE_TIME = 0.04  # [s] D-term filter: two control intervals, so D adds no high-band gain
+SCHEDULE_FLOOR = 0.05  # [-] least schedule factor: a destroked pump still answers a margin error
 
-class ProportionalMarginParams(eqx.Module):
+
+class MarginPidParams(eqx.Module):
     margin: float  # [Pa] set point of delivery minus LS pressure
-    band: float  # [Pa] margin error that moves the command over its whole range
-    bias: float  # [-] command at zero margin error
-    filter_time: float  # [s] time constant of the command filter
+    kp: float  # [1/Pa] proportional gain per unit command
+    ki: float  # [1/(Pa s)] integral gain per unit command
+    kd: float  # [s/Pa] derivative gain per unit command
+    derivative_time: float  # [s] time constant of the derivative filter
+    schedule_floor: float  # [-] least value of the schedule factor
     pressure_limit: float  # [Pa] absolute delivery pressure at which the limiter zeroes the command
     limit_band: float  # [Pa] pressure below the limit over which the limiter acts
 
 
-class ProportionalMarginState(NamedTuple):
-    command: Array  # [-] filtered displacement command of the last interval
+class MarginPidState(NamedTuple):
+    command: Array  # [-] last displacement command
+    derivative: Array  # [-] filtered derivative term before the schedule
+    error: Array  # [Pa] last sample's margin error
 
 
-def default_params(machine: MachineParams) -> ProportionalMarginParams:
-    """The LS regulator's margin as set point [estimate for the rest]: the full command range over
-    4 MPa of margin error; a bias of 0.6, about the cycles' mean share of the pump's flow (8.8 of
-    13.6 l/min on jcb_micro, 73 of 126 l/min on casoli_9t), so the margin droops little where the
-    cycles work; a 0.2 s filter, stable for a margin slope up to ~40 MPa per unit command at 50 Hz
-    (what a dead-headed jcb_micro gallery shows); the limiter closes over the 2 MPa below the
-    hydraulic cut-off, so that the hydraulic cut-off stays a back-up."""
-    return ProportionalMarginParams(
+def params_for(machine: MachineParams, gains: tuple[float, float, float]) -> MarginPidParams:
+    """The law with gains ``(kp, ki, kd)``: the LS regulator's margin as set point; the limiter
+    closes over the 2 MPa below the hydraulic cut-off [estimate], so that the cut-off stays a
+    back-up that the controller never leans on."""
+    kp, ki, kd = gains
+    return MarginPidParams(
         margin=machine.ls.regulator.margin,
-        band=4.0e6,
-        bias=0.6,
-        filter_time=0.2,
+        kp=kp,
+        ki=ki,
+        kd=kd,
+        derivative_time=DERIVATIVE_TIME,
+        schedule_floor=SCHEDULE_FLOOR,
         pressure_limit=machine.fluid.p_tank + machine.ls.eh.cutoff,
         limit_band=2.0e6,
     )
 
 
-def init(params: ProportionalMarginParams) -> ProportionalMarginState:
-    """The filter starts at zero: the pump destroked, as an idling pump waits for demand."""
-    return ProportionalMarginState(command=jnp.asarray(0.0))
+def default_params(machine: MachineParams, machine_name: str) -> MarginPidParams:
+    """The law with the gains designed for the named machine (``machine`` is its parameter set,
+    overrides applied: the gains are not redesigned for them)."""
+    if machine_name not in DESIGNED_GAINS:
+        raise ValueError(
+            f"pump_margin_pid: no designed gains for machine {machine_name!r}; designed: "
+            f"{sorted(DESIGNED_GAINS)} (run experiments/design_pump_margin_pid.py)"
+        )
+    return params_for(machine, DESIGNED_GAINS[machine_name])
+
+
+def init(params: MarginPidParams) -> MarginPidState:
+    """Command and error at zero: the pump starts destroked at standby, its margin met, as an
+    idling pump waits for demand."""
+    zero = jnp.asarray(0.0)
+    return MarginPidState(command=zero, derivative=zero, error=zero)
+
+
+def schedule(params: MarginPidParams, command: Array) -> Array:
+    """[-] the gains' schedule factor at displacement command ``command``."""
+    return jnp.maximum(command, params.schedule_floor)
 
 
 def update(
-    params: ProportionalMarginParams,
-    state: ProportionalMarginState,
+    params: MarginPidParams,
+    state: MarginPidState,
     p_pump: Array,
     p_ls: Array,
+    spool: Array,
     dt: float,
-) -> tuple[Array, ProportionalMarginState]:
-    """Displacement command in [0, 1] from measured delivery and LS pressures [Pa]."""
+) -> tuple[Array, MarginPidState]:
+    """Displacement command in [0, 1] from measured delivery and LS pressures [Pa] (the spool
+    commands are not used: this law is pure feedback)."""
+    del spool
     error = params.margin - (p_pump - p_ls)
     ceiling = jnp.clip((params.pressure_limit - p_pump) / params.limit_band, 0.0, 1.0)
-    target = jnp.clip(params.bias + error / params.band, 0.0, ceiling)
-    beta = 1.0 - jnp.exp(-dt / params.filter_time)
-    command = state.command + beta * (target - state.command)
-    return command, ProportionalMarginState(command=command)
+    a = jnp.exp(-dt / params.derivative_time)
+    change = error - state.error
+    derivative = a * state.derivative + (1.0 - a) * params.kd * change / dt
+    increment = params.kp * change + params.ki * dt * error + derivative - state.derivative
+    command = state.command + schedule(params, state.command) * increment
+    command = jnp.clip(command, 0.0, ceiling)
+    return command, MarginPidState(command=command, derivative=derivative, error=error)

@@ -58,7 +58,8 @@ def _rollout(
 
     ``refs`` (leading axis ``n_steps``) feeds the spool ``source``; ``pump_law`` (an
     ``init``/``update`` module, e.g. :mod:`controllers.pump_margin`) sets the displacement
-    command from measured pressures where the circuit takes one.
+    command from measured pressures and this interval's spool commands where the circuit takes
+    one.
     """
     state0 = circuit.initial_state(machine, theta0)
 
@@ -70,7 +71,7 @@ def _rollout(
             command = circuit.Command(spool=spool, speed=speed)
         else:
             displacement, pump_state = pump_law.update(
-                pump_params, pump_state, measured["p_pump"], measured["p_ls"], control_dt
+                pump_params, pump_state, measured["p_pump"], measured["p_ls"], spool, control_dt
             )
             command = circuit.Command(spool=spool, speed=speed, displacement=displacement)
         plant, energies = advance(plant, command)

@@ -8,6 +8,34 @@ from pydantic import ValidationError
 from experiments.config import load_config
 
 DEFAULT_OUT = "runs/simulate"
+DEFAULT_BENCHMARK_OUT = "runs/benchmark"
+
+
+def _benchmark(args: argparse.Namespace) -> int:
+    import time
+
+    from experiments.benchmark import (
+        DEFAULT_CONFIG,
+        format_text_table,
+        run_benchmark,
+        write_benchmark,
+    )  # fmt: skip
+    from experiments.config import BenchmarkConfig
+
+    config = load_config(args.config or str(DEFAULT_CONFIG), list(args.set or []), BenchmarkConfig)
+    start = time.perf_counter()
+    records, runs = run_benchmark(config)
+    write_benchmark(config, records, runs, args.out)
+    print(format_text_table(records))
+    print(f"{len(records)} records in {time.perf_counter() - start:.0f} s, results in {args.out}")
+    return 0
+
+
+def _report(args: argparse.Namespace) -> int:
+    from experiments.report import write_report
+
+    print(write_report(args.run_dir))
+    return 0
 
 
 def _simulate(args: argparse.Namespace) -> int:
@@ -49,6 +77,16 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--sim-dt", dest="sim_dt", type=float)
     sim.add_argument("--control-dt", dest="control_dt", type=float)
     sim.set_defaults(func=_simulate)
+    bench = sub.add_parser(
+        "benchmark", help="every baseline, reference and the bound on every machine and cycle"
+    )
+    bench.add_argument("--config", help="YAML benchmark config (default: the shipped one)")
+    bench.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a key")
+    bench.add_argument("--out", default=DEFAULT_BENCHMARK_OUT, help="run directory")
+    bench.set_defaults(func=_benchmark)
+    report = sub.add_parser("report", help="a static HTML page of a benchmark run directory")
+    report.add_argument("run_dir", help="a directory written by `excavator-gym benchmark`")
+    report.set_defaults(func=_report)
     return parser
 
 

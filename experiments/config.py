@@ -2,8 +2,12 @@
 
 Sections (all optional, defaults below): ``machine`` (name and parameter overrides by dotted path
 into the machine's parameter tree, SI units), ``circuit``, ``strategy``, ``cycle``,
-``integrator`` (``control_dt``, ``sim_dt``), ``operator`` (gains), ``seed``. Unknown keys,
-wrong types and impossible values are errors that name the key.
+``integrator`` (``control_dt``, ``sim_dt``), ``operator`` (gains), ``reward`` (weights per
+ledger key and tracking, as the environment's ``reward`` kwarg), ``seed``. Unknown keys, wrong
+types and impossible values are errors that name the key.
+
+:class:`BenchmarkConfig` is the benchmark's file: lists of machines, strategies, cycles and
+seeds over the same integrator, operator and reward sections.
 """
 
 import math
@@ -53,6 +57,22 @@ class OperatorSection(BaseModel):
     integral_gain: float | None = Field(None, ge=0.0)  # [1/(m s)]
 
 
+class RewardSection(BaseModel):
+    """Reward weights per ledger key and of tracking (``excavator_env.envs.core.reward_weights``
+    gives the defaults: 1 for every loss, 0 elsewhere; tracking 1)."""
+
+    model_config = STRICT
+    weights: dict[str, float] = Field(default_factory=dict)
+    tracking: float = Field(1.0, ge=0.0)
+
+    @model_validator(mode="after")
+    def _ledger_keys(self) -> "RewardSection":
+        from excavator_env.envs.core import reward_weights
+
+        reward_weights(self.model_dump())
+        return self
+
+
 class RunConfig(BaseModel):
     """Everything that defines a simulation run."""
 
@@ -63,6 +83,7 @@ class RunConfig(BaseModel):
     cycle: str = "jcmas_digging"
     integrator: IntegratorSection = IntegratorSection()
     operator: OperatorSection = OperatorSection()
+    reward: RewardSection = RewardSection()
     seed: int = 0
 
     @field_validator("circuit", "strategy", "cycle")
@@ -136,6 +157,70 @@ class RunConfig(BaseModel):
         return self
 
 
+class BenchmarkConfig(BaseModel):
+    """Every strategy (and the bound) x machine x cycle x seed of a benchmark run."""
+
+    model_config = STRICT
+    machines: list[str] = Field(default_factory=lambda: ["jcb_micro", "casoli_9t"], min_length=1)
+    strategies: list[str] = Field(
+        default_factory=lambda: [
+            "fixed_pump_open_centre", "classic_load_sensing", "pump_margin_pid", "flow_matching",
+            "ideal_bound",
+        ],
+        min_length=1,
+    )  # fmt: skip
+    cycles: list[str] = Field(
+        default_factory=lambda: ["jcmas_digging", "jcmas_levelling"], min_length=1
+    )
+    integrator: IntegratorSection = IntegratorSection()
+    operator: OperatorSection = OperatorSection()
+    reward: RewardSection = RewardSection()
+    seeds: list[int] = Field(default_factory=lambda: [0], min_length=1)
+
+    @field_validator("machines", "strategies", "cycles", "seeds")
+    @classmethod
+    def _known_and_unique(cls, values: list, info: Any) -> list:
+        from baselines import BOUND, STRATEGIES
+        from excavator_env.cycles import CYCLE_KINDS
+        from excavator_env.params import MACHINES
+
+        if len(set(values)) != len(values):
+            raise ValueError(f"{info.field_name}: listed twice in {values}")
+        tracking = sorted(c for c, kind in CYCLE_KINDS.items() if kind == "tracking")
+        known = {
+            "machines": sorted(MACHINES),
+            "strategies": [*STRATEGIES, BOUND],
+            "cycles": tracking,  # the operator and the bound need a reference motion
+        }.get(info.field_name)
+        for value in values if known is not None else ():
+            if value not in known:
+                raise ValueError(f"{info.field_name}: unknown {value!r}; known: {known}")
+        return values
+
+    def runs(self) -> list[RunConfig]:
+        """The simulated runs (every strategy but the bound), machine-major."""
+        from baselines import STRATEGIES
+
+        shared = {
+            "integrator": self.integrator, "operator": self.operator, "reward": self.reward,
+        }  # fmt: skip
+        return [
+            RunConfig(
+                machine=MachineSection(name=machine),
+                strategy=strategy,
+                cycle=cycle,
+                seed=seed,
+                circuit=STRATEGIES[strategy].circuit,
+                **shared,
+            )
+            for machine in self.machines
+            for strategy in self.strategies
+            if strategy in STRATEGIES
+            for cycle in self.cycles
+            for seed in self.seeds
+        ]
+
+
 def set_dotted(tree: dict, dotted: str, value: Any) -> None:
     """Set ``tree[a][b][c] = value`` for ``dotted = 'a.b.c'``; ``machine.params`` takes the rest."""
     keys = dotted.split(".")
@@ -149,8 +234,8 @@ def set_dotted(tree: dict, dotted: str, value: Any) -> None:
     node[keys[-1]] = value
 
 
-def load_config(path: str | None, overrides: list[str]) -> RunConfig:
-    """Read ``path`` (YAML, optional), apply ``key=value`` overrides, validate."""
+def load_config(path: str | None, overrides: list[str], model: type[BaseModel] = RunConfig) -> Any:
+    """Read ``path`` (YAML, optional), apply ``key=value`` overrides, validate as ``model``."""
     raw: dict = {}
     if path:
         with open(path) as fh:
@@ -162,7 +247,7 @@ def load_config(path: str | None, overrides: list[str]) -> RunConfig:
             raise ValueError(f"--set {item!r}: expected dotted.key=value")
         key, text = item.split("=", 1)
         set_dotted(raw, key.strip(), yaml.safe_load(text))
-    return RunConfig.model_validate(raw)
+    return model.model_validate(raw)
 
 
 def _leaf(params: MachineParams, dotted: str) -> Any:
@@ -218,6 +303,6 @@ def check_machine(params: MachineParams | BenchParams) -> None:
         raise ValueError("machine.params.lines.pump_gallery_volume: must be > 0")
 
 
-def dump_config(config: RunConfig) -> str:
+def dump_config(config: BaseModel) -> str:
     """The resolved config as YAML text (what ``config.resolved.yaml`` holds)."""
     return yaml.safe_dump(config.model_dump(mode="json"), sort_keys=True)

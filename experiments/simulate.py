@@ -6,15 +6,18 @@ import json
 import os
 import platform
 from dataclasses import dataclass
+from types import ModuleType
+from typing import NamedTuple
 
 import equinox as eqx
 import jax
 import numpy as np
+from jax import Array
 from jax import numpy as jnp
 
 import excavator_env
 from baselines import STRATEGIES
-from controllers import operator, pump_margin
+from controllers import operator
 from excavator_env.circuits import get_circuit
 from excavator_env.cycles import (
     CYCLE_KINDS,
@@ -26,7 +29,7 @@ from excavator_env.cycles import (
     get_cycle,
 )  # fmt: skip
 from excavator_env.cycles.jcmas import inverse_kinematics
-from excavator_env.energy import LEDGER_KEYS, SHARE_KEYS, shares, tree_to_float
+from excavator_env.energy import LEDGER_KEYS, SHARE_KEYS, shares
 from excavator_env.integrate import n_substeps
 from excavator_env.params import ACTUATORS, get_machine
 from excavator_env.params.types import BenchParams, MachineParams
@@ -35,7 +38,6 @@ from experiments.config import RunConfig, apply_overrides, dump_config
 from experiments.plots import plot_power_distribution, plot_rig, plot_strokes
 
 RESULT_SCHEMA = "excavator-gym/result/v1"
-PUMP_LAWS = {"pump_margin": pump_margin}  # Strategy.pump_law -> init/update module
 
 
 @dataclass(frozen=True)
@@ -69,58 +71,104 @@ def operator_params(config: RunConfig, machine: MachineParams) -> operator.Opera
     return params
 
 
+def pump_controller(config: RunConfig, machine: MachineParams) -> tuple[ModuleType | None, object]:
+    """The strategy's pump law (an ``init``/``update`` module) and its params, or ``None``."""
+    pump_law = STRATEGIES[config.strategy].pump_law
+    if pump_law is None:
+        return None, None
+    return pump_law, pump_law.default_params(machine, config.machine.name)
+
+
+class TrackingInputs(NamedTuple):
+    """What :func:`simulate_cycle` takes for a tracking run: static arguments and arrays."""
+
+    circuit: ModuleType
+    pump_law: ModuleType | None
+    cycle: Cycle
+    machine: MachineParams
+    operator: operator.OperatorParams
+    theta0: Array
+    speed: Array
+    pump_params: object
+
+
+def tracking_inputs(config: RunConfig) -> TrackingInputs:
+    """The machine, cycle, controllers and start pose of a tracking-cycle run."""
+    machine = build_machine(config)
+    cycle = get_cycle(config.cycle, machine, config.integrator.control_dt)
+    pump_law, pump_params = pump_controller(config, machine)
+    return TrackingInputs(
+        circuit=get_circuit(config.circuit),
+        pump_law=pump_law,
+        cycle=cycle,
+        machine=machine,
+        operator=operator_params(config, machine),
+        theta0=jnp.asarray(inverse_kinematics(machine.linkage, cycle.waypoints[0])),
+        speed=jnp.asarray(machine.drive.speed_nominal),
+        pump_params=pump_params,
+    )
+
+
+def run_from_series(config: RunConfig, cycle: Cycle | SpoolCycle | BenchCycle, series) -> Run:
+    """A :class:`Run` from a rollout's timeseries (first ``cycle.n_steps`` rows); the ledger is
+    the float64 sum of the intervals' energies, so ``timeseries.csv`` integrates to it exactly."""
+    n = cycle.n_steps
+    host = jax.device_get(series)
+    flat = {k: np.asarray(v)[:n] for k, v in host.items() if k != "ledger_step"}
+    for key, value in host["ledger_step"].items():
+        flat[f"energy_{key}"] = np.asarray(value)[:n]
+    ledger = {k: float(np.sum(flat[f"energy_{k}"], dtype=np.float64)) for k in LEDGER_KEYS}
+    return Run(config, cycle, ledger, flat)
+
+
 def run_simulation(config: RunConfig) -> Run:
     """Simulate the configured cycle; deterministic for a given config."""
-    machine = build_machine(config)
     control_dt, sim_dt = config.integrator.control_dt, config.integrator.sim_dt
     n_sub = n_substeps(control_dt, sim_dt)
-    circuit = get_circuit(config.circuit)
     kind = CYCLE_KINDS[config.cycle]
+    if kind == "tracking":
+        inp = tracking_inputs(config)
+        _, _, series = simulate_cycle(
+            inp.circuit, inp.machine, inp.operator, jnp.asarray(inp.cycle.x_ref),
+            jnp.asarray(inp.cycle.v_ref), inp.theta0, inp.speed, control_dt, n_sub, inp.pump_law,
+            inp.pump_params,
+        )  # fmt: skip
+        return run_from_series(config, inp.cycle, series)
+    machine = build_machine(config)
+    circuit = get_circuit(config.circuit)
     if kind == "rig":
         cycle = get_bench_cycle(config.cycle, control_dt)
-        _, ledger, series = simulate_bench_cycle(circuit, machine, cycle, n_sub)
+        _, _, series = simulate_bench_cycle(circuit, machine, cycle, n_sub)
         series = {k: v for k, v in series.items() if k != "state"}
         series["load_pressure_cmd"] = jnp.asarray(cycle.load_pressure)
         series["spool_cmd"] = jnp.asarray(cycle.spool)
-    else:
-        strategy = STRATEGIES[config.strategy]
-        pump_law = None if strategy.pump_law is None else PUMP_LAWS[strategy.pump_law]
-        pump_params = None if pump_law is None else pump_law.default_params(machine)
-        speed = jnp.asarray(machine.drive.speed_nominal)
-        if kind == "open_loop":
-            cycle = SPOOL_CYCLES[config.cycle](control_dt)
-            _, ledger, series = simulate_spool_cycle(
-                circuit, machine, jnp.asarray(cycle.spool), cycle.start_angles(machine), speed,
-                control_dt, n_sub, pump_law, pump_params,
-            )  # fmt: skip
-        else:
-            cycle = get_cycle(config.cycle, machine, control_dt)
-            theta0 = jnp.asarray(inverse_kinematics(machine.linkage, cycle.waypoints[0]))
-            _, ledger, series = simulate_cycle(
-                circuit, machine, operator_params(config, machine), jnp.asarray(cycle.x_ref),
-                jnp.asarray(cycle.v_ref), theta0, speed, control_dt, n_sub, pump_law, pump_params,
-            )  # fmt: skip
-    host = jax.device_get(series)
-    flat = {k: np.asarray(v) for k, v in host.items() if k != "ledger_step"}
-    for key, value in host["ledger_step"].items():
-        flat[f"energy_{key}"] = np.asarray(value)
-    return Run(config, cycle, tree_to_float(ledger), flat)
+        return run_from_series(config, cycle, series)
+    pump_law, pump_params = pump_controller(config, machine)
+    cycle = SPOOL_CYCLES[config.cycle](control_dt)
+    _, _, series = simulate_spool_cycle(
+        circuit, machine, jnp.asarray(cycle.spool), cycle.start_angles(machine),
+        jnp.asarray(machine.drive.speed_nominal), control_dt, n_sub, pump_law, pump_params,
+    )  # fmt: skip
+    return run_from_series(config, cycle, series)
 
 
 def tracking(run: Run) -> dict | None:
-    """RMS and max stroke error [m] over all actuators, and the max per actuator; None for an
-    open-loop cycle, which has no reference."""
+    """RMS and max stroke error [m] over all actuators and per actuator, and the worst
+    actuator's RMS and max as shares of its stroke (DESIGN.md's bound: 0.03 and 0.10); None for
+    an open-loop cycle, which has no reference."""
     if run.x_ref is None:
         return None
     err = run.series["x"] - run.x_ref
     per_max = np.abs(err).max(axis=0)
+    per_rms = np.sqrt(np.mean(err**2, axis=0))
+    stroke = np.asarray(build_machine(run.config).linkage.cylinder_stroke)
     return {
+        "rms_share_of_stroke": float(np.max(per_rms / stroke)),
+        "max_share_of_stroke": float(np.max(per_max / stroke)),
         "rms_m": float(np.sqrt(np.mean(err**2))),
         "max_m": float(per_max.max()),
         "per_actuator_max_m": {a: float(v) for a, v in zip(ACTUATORS, per_max, strict=True)},
-        "per_actuator_rms_m": {
-            a: float(v) for a, v in zip(ACTUATORS, np.sqrt(np.mean(err**2, axis=0)), strict=True)
-        },
+        "per_actuator_rms_m": {a: float(v) for a, v in zip(ACTUATORS, per_rms, strict=True)},
     }
 
 
@@ -129,6 +177,7 @@ def result_record(run: Run, config_sha256: str) -> dict:
     cfg = run.config
     return {
         "schema": RESULT_SCHEMA,
+        "kind": STRATEGIES[cfg.strategy].kind,
         "machine": cfg.machine.name,
         "circuit": cfg.circuit,
         "strategy": cfg.strategy,
@@ -141,13 +190,18 @@ def result_record(run: Run, config_sha256: str) -> dict:
         "share_of_input": shares(run.ledger),
         "tracking": tracking(run),
         "config_sha256": config_sha256,
-        "versions": {
-            "excavator_env": excavator_env.__version__,
-            "jax": jax.__version__,
-            "numpy": np.__version__,
-            "python": platform.python_version(),
-            "platform": platform.platform(),
-        },
+        "versions": versions(),
+    }
+
+
+def versions() -> dict[str, str]:
+    """Versions and platform that a result record carries."""
+    return {
+        "excavator_env": excavator_env.__version__,
+        "jax": jax.__version__,
+        "numpy": np.__version__,
+        "python": platform.python_version(),
+        "platform": platform.platform(),
     }
 
 
@@ -179,6 +233,14 @@ def timeseries_rows(run: Run) -> tuple[list[str], np.ndarray]:
     return names, np.column_stack([np.broadcast_to(columns[c], (n,)) for c in names])
 
 
+def write_csv(path: str, names: list[str], rows: list[list]) -> None:
+    """A CSV file with a header row."""
+    with open(path, "w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(names)
+        writer.writerows(rows)
+
+
 def write_run(run: Run, out_dir: str) -> dict:
     """Write config.resolved.yaml, result.json, timeseries.csv and the plots; return the record."""
     os.makedirs(out_dir, exist_ok=True)
@@ -189,10 +251,7 @@ def write_run(run: Run, out_dir: str) -> dict:
     with open(os.path.join(out_dir, "result.json"), "w") as fh:
         json.dump(record, fh, indent=2)
     names, rows = timeseries_rows(run)
-    with open(os.path.join(out_dir, "timeseries.csv"), "w", newline="") as fh:
-        writer = csv.writer(fh)
-        writer.writerow(names)
-        writer.writerows(rows.tolist())
+    write_csv(os.path.join(out_dir, "timeseries.csv"), names, rows.tolist())
     t = rows[:, 0]
     powers = {k: run.series[f"energy_{k}"] / run.config.integrator.control_dt for k in LEDGER_KEYS}
     title = f"{run.config.machine.name} / {run.config.strategy} / {run.config.cycle}"

@@ -67,7 +67,7 @@ def test_simulate_writes_the_fixed_formats(tmp_path, capsys):
 
 
 def test_a_strategy_picks_its_circuit_and_a_circuit_its_strategy():
-    assert load_config(None, ["strategy=proportional_margin"]).circuit == "electro_hydraulic"
+    assert load_config(None, ["strategy=pump_margin_pid"]).circuit == "electro_hydraulic"
     assert load_config(None, ["circuit=load_sensing"]).strategy == "classic_load_sensing"
 
 

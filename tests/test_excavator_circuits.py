@@ -41,7 +41,7 @@ def runs(cycle_runs):
         machine = get_machine(machine_name)
         circuit, pump_law = CIRCUITS[circuit_name]
         gains = operator.default_params(machine, circuit_name)
-        pump_params = None if pump_law is None else pump_law.default_params(machine)
+        pump_params = None if pump_law is None else pump_law.default_params(machine, machine_name)
         for name in CYCLES:
             cycle = get_cycle(name, machine, CONTROL_DT)
             theta0 = jnp.asarray(inverse_kinematics(machine.linkage, cycle.waypoints[0]))

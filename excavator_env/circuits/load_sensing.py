@@ -61,7 +61,7 @@ class Command(NamedTuple):
     load_pressure: Array | None = None  # (n,) [Pa] gauge set pressures of the rig's load valves
 
 
-def _ls_pressure(params: BenchParams, opening: Array, p_load: Array) -> Array:
+def _ls_pressure(params: BenchParams | MachineParams, opening: Array, p_load: Array) -> Array:
     """[Pa] highest active load pressure (tank with every section closed)."""
     p_t = params.fluid.p_tank
     weight = ramp01(opening / LS_FADE)
@@ -564,6 +564,13 @@ def initial_state(params: BenchParams | MachineParams, theta: Array | None = Non
     )  # fmt: skip
 
 
+def _delivery(params: MachineParams, speed: Array, p_sys: Array, alpha: Array):
+    """Delivered flow [m^3/s] and the delivery pressure at the pump [Pa abs], before its line."""
+    fl, pump = params.fluid, params.ls.pump
+    delivered = gear_pump(pump.hydraulics, fl, speed, p_sys, alpha / pump.alpha_max).flow
+    return delivered, p_sys + hose_pressure_drop(fl, params.lines.pump_line, delivered)[0]
+
+
 def outputs(params: BenchParams | MachineParams, state: Any) -> dict[str, Array]:
     """Measured signals (timeseries columns, SI)."""
     if isinstance(params, BenchParams):
@@ -572,11 +579,11 @@ def outputs(params: BenchParams | MachineParams, state: Any) -> dict[str, Array]
     x, jac = front.geometry(params, state.theta)
     v = jac * state.omega
     fraction = state.alpha / pump.alpha_max
-    delivered = gear_pump(pump.hydraulics, fl, state.speed, state.p_sys, fraction).flow
+    delivered, p_pump = _delivery(params, state.speed, state.p_sys, state.alpha)
     port_a = state.p_a + hose_pressure_drop(fl, params.lines.work_lines_a, cyl.area_a * v)
     port_b = state.p_b + hose_pressure_drop(fl, params.lines.work_lines_b, -cyl.area_b * v)
     return {
-        "p_pump": state.p_sys + hose_pressure_drop(fl, params.lines.pump_line, delivered)[0],
+        "p_pump": p_pump,
         "p_ls": _excavator_ls(params, state.spool, port_a, port_b, fl.p_tank),
         "q_pump": delivered,
         "alpha": fraction,
@@ -587,3 +594,59 @@ def outputs(params: BenchParams | MachineParams, state: Any) -> dict[str, Array]
         "q_a": cyl.area_a * v,
         "spool": state.spool,
     }
+
+
+class PumpSideState(NamedTuple):
+    """State of the pump side for :func:`pump_side_rates` (absolute [Pa], [rad], [rad/s])."""
+
+    p_sys: Array  # () pump gallery
+    alpha: Array  # () swash angle
+    rate: Array  # () swash rate
+    alpha_set: Array  # () EH set point after its filter
+
+
+def pump_side_rates(
+    params: MachineParams,
+    state: PumpSideState,
+    displacement: Array,
+    opening: Array,
+    p_port: Array,
+) -> PumpSideState:
+    """Time derivatives of the EH pump side with the work ports held at ``p_port`` [Pa] (3,).
+
+    The smooth continuous right-hand side that the margin loop sees, for controller design: the
+    set-point filter (its rate limit left out), the swash plate's equation of motion (viscous
+    friction only: Karnopp stick and the end stops are not smooth), the EH valve's angle loop and
+    the gallery balance of the step above (pump, sections at their spool ``opening`` (3,),
+    regulator control flow, relief, LS bleed). Post-compensated sections make each flow depend on
+    the gallery only through ``p_sys - p_LS``, so the cylinders drop out at first order: their
+    loads enter as the fixed ``p_port``.
+    """
+    fl, hw, lines = params.fluid, params.ls, params.lines
+    pump, block = hw.pump, hw.sections
+    p_ls = _ls_pressure(params, opening, p_port)
+    speed = jnp.asarray(params.drive.speed_nominal)
+    sup = _supply(hw, fl, lines.pump_line, state, speed, p_ls, "eh")
+    sections = flow_sharing.section_flow(
+        block, opening, state.p_sys, p_ls, p_port, params.orifice.p_transition
+    )
+    q_bleed = block.ls_bleed * (p_ls - fl.p_tank)
+    net = sup.out.flow - jnp.sum(sections.flow) - sup.q_rel - sup.q_ctl - q_bleed
+    set_point = jnp.clip(displacement, 0.0, 1.0) * pump.alpha_max
+    return PumpSideState(
+        p_sys=net / _excavator_gallery_capacitance(params),
+        alpha=state.rate,
+        rate=(sup.torque - pump.friction.viscous * state.rate) / pump.inertia,
+        alpha_set=(set_point - state.alpha_set) / hw.eh.time_constant,
+    )
+
+
+def pump_side_margin(
+    params: MachineParams, state: PumpSideState, opening: Array, p_port: Array
+) -> Array:
+    """[Pa] the measured margin, delivery (after the pump line) minus LS pressure, as
+    :func:`outputs` reports them."""
+    speed = jnp.asarray(params.drive.speed_nominal)
+    return _delivery(params, speed, state.p_sys, state.alpha)[1] - _ls_pressure(
+        params, opening, p_port
+    )

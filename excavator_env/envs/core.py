@@ -173,12 +173,10 @@ class Excavator:
         return step(self, key, state, action, params)
 
 
-def reward_params(
-    machine: MachineParams, control_dt: float, config: dict[str, Any] | None = None
-) -> RewardParams:
-    """Reward weights from ``{"weights": {ledger_key: w}, "tracking": w}`` over the defaults
-    (1 for every loss, 0 elsewhere; tracking 1). The energy scale is the machine's rated
-    hydraulic power (pump flow at the highest pressure setting) over one control step."""
+def reward_weights(config: dict[str, Any] | None = None) -> tuple[dict[str, float], float]:
+    """Weights per ledger key and the tracking weight from ``{"weights": {ledger_key: w},
+    "tracking": w}`` over the defaults (1 for every loss, 0 elsewhere; tracking 1); an unknown
+    key or a non-finite weight is an error that names it."""
     config = dict(config or {})
     unknown = set(config) - {"weights", "tracking"}
     if unknown:
@@ -195,12 +193,35 @@ def reward_params(
     tracking = float(config.get("tracking", 1.0))
     if not (np.isfinite(tracking) and tracking >= 0.0):
         raise ValueError(f"reward.tracking: must be finite and >= 0, got {tracking}")
+    return weights, tracking
+
+
+def reward_params(
+    machine: MachineParams, control_dt: float, config: dict[str, Any] | None = None
+) -> RewardParams:
+    """Reward weights from ``config`` (:func:`reward_weights`). The energy scale is the
+    machine's rated hydraulic power (pump flow at the highest pressure setting) over one control
+    step."""
+    weights, tracking = reward_weights(config)
     power = _rated_flow(machine) * _pressure_scale(machine)  # [W]
     return RewardParams(
         weights=jnp.array([weights[k] for k in LEDGER_KEYS]),
         tracking=tracking,
         energy_scale=float(power * control_dt),
     )
+
+
+def reward_terms(
+    reward: RewardParams, energies: dict[str, Array], error: Array
+) -> dict[str, Array]:
+    """The reward's terms (they sum to it) from a step's energies [J] per ledger key and the
+    stroke errors as fractions of stroke, shape (..., 3); leading axes batch (e.g. time)."""
+    terms = {
+        f"energy_{k}": -reward.weights[i] * energies[k] / reward.energy_scale
+        for i, k in enumerate(LEDGER_KEYS)
+    }
+    terms["tracking"] = -reward.tracking * jnp.mean((error / TRACKING_BOUND) ** 2, axis=-1)
+    return terms
 
 
 def _rated_flow(machine: MachineParams) -> float:
@@ -357,12 +378,7 @@ def step(
         state,
         (plant, op_state, spool, next_step, ledger),
     )
-    rw = params.reward
-    terms = {
-        f"energy_{k}": -rw.weights[i] * energies[k] / rw.energy_scale
-        for i, k in enumerate(LEDGER_KEYS)
-    }
-    terms["tracking"] = -rw.tracking * jnp.mean((error / TRACKING_BOUND) ** 2)
+    terms = reward_terms(params.reward, energies, error)
     reward = sum(terms.values())
     terminated = jnp.any(jnp.abs(error) > LOST_TRACK)
     truncated = next_step >= params.x_ref.shape[0]

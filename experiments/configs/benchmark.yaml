@@ -1,0 +1,19 @@
+# The default benchmark (`excavator-gym benchmark`): every baseline, the flow-matching reference
+# and the ideal bound, on both machines and both JCMAS cycles. Schema: experiments/config.py
+# (BenchmarkConfig); unknown keys are errors.
+machines: [jcb_micro, casoli_9t]
+strategies:
+  - fixed_pump_open_centre   # baseline: fixed pump, open centre, PAV
+  - classic_load_sensing     # baseline: hydromechanical LS pump, flow-sharing block
+  - pump_margin_pid          # baseline: EH pump, PID on the measured margin
+  - flow_matching            # reference: EH pump from the operator's flow demand
+  - ideal_bound              # bound: gross positive actuator work, lossless supply
+cycles: [jcmas_digging, jcmas_levelling]
+integrator:
+  control_dt: 0.02   # [s] operator and pump laws
+  sim_dt: 0.002      # [s] plant step (converged: tests/test_excavator_circuits.py)
+operator: {}         # the machines' default gains
+reward:              # the environment's reward, reported as each run's episode_return
+  weights: {}        # 1 per loss category
+  tracking: 1.0
+seeds: [0]           # the baselines are deterministic; seeds matter for learned strategies

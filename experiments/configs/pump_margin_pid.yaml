@@ -1,0 +1,12 @@
+# One run (`excavator-gym simulate --config experiments/configs/pump_margin_pid.yaml`); schema:
+# experiments/config.py (RunConfig).
+machine:
+  name: jcb_micro
+strategy: pump_margin_pid
+cycle: jcmas_digging
+integrator:
+  control_dt: 0.02
+  sim_dt: 0.002
+reward:
+  tracking: 1.0
+seed: 0

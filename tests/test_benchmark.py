@@ -1,0 +1,149 @@
+"""The benchmark (issue 5): every baseline and reference on both machines and both JCMAS cycles,
+the ideal bound, determinism, the run directory, the HTML report and config errors."""
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+from baselines import BASELINES, BOUND
+from experiments.benchmark import run_benchmark, write_benchmark
+from experiments.config import BenchmarkConfig, load_config
+from experiments.report import write_report
+
+LEDGER_CLOSURE = 0.005  # DESIGN.md section 4: residual within 0.5 % of input over a cycle
+TRACKING_RMS, TRACKING_MAX = 0.03, 0.10  # DESIGN.md section 5, shares of each stroke
+
+
+@pytest.fixture(scope="module")
+def benchmark():
+    """The default benchmark's records and runs (one compiled program per machine x strategy)."""
+    config = load_config(None, [], BenchmarkConfig)
+    records, runs = run_benchmark(config, progress=False)
+    return config, records, runs
+
+
+def _simulated(records):
+    return [r for r in records if r["kind"] != "bound"]
+
+
+def _case(records, machine, cycle, strategy):
+    (found,) = [r for r in records if (r["machine"], r["cycle"], r["strategy"]) ==
+                (machine, cycle, strategy)]  # fmt: skip
+    return found
+
+
+def test_the_default_benchmark_covers_every_strategy_machine_and_cycle(benchmark):
+    _, records, _ = benchmark
+    cases = {(r["machine"], r["cycle"], r["strategy"]) for r in records}
+    assert len(cases) == len(records) == 2 * 2 * 5
+    assert set(BASELINES) <= {r["strategy"] for r in records}
+    assert {r["kind"] for r in records} == {"baseline", "reference", "bound"}
+
+
+def test_every_run_tracks_within_the_bound_and_closes_its_ledger(benchmark):
+    _, records, _ = benchmark
+    for r in _simulated(records):
+        name = f"{r['machine']}/{r['strategy']}/{r['cycle']}"
+        assert r["tracking"]["rms_share_of_stroke"] <= TRACKING_RMS, name
+        assert r["tracking"]["max_share_of_stroke"] <= TRACKING_MAX, name
+        assert abs(r["energy_J"]["residual"]) < LEDGER_CLOSURE * r["energy_J"]["input"], name
+
+
+def test_open_centre_takes_more_input_than_load_sensing(benchmark):
+    config, records, _ = benchmark
+    for machine in config.machines:
+        for cycle in config.cycles:
+            oc = _case(records, machine, cycle, "fixed_pump_open_centre")["energy_J"]["input"]
+            ls = _case(records, machine, cycle, "classic_load_sensing")["energy_J"]["input"]
+            assert oc > ls, (machine, cycle)
+
+
+def test_the_ideal_bound_is_below_every_strategy(benchmark):
+    config, records, _ = benchmark
+    for machine in config.machines:
+        for cycle in config.cycles:
+            bound = _case(records, machine, cycle, BOUND)["energy_J"]["input"]
+            assert bound > 0.0
+            for r in _simulated(records):
+                if (r["machine"], r["cycle"]) == (machine, cycle):
+                    assert bound < r["energy_J"]["input"], r["strategy"]
+
+
+def test_a_fresh_process_gives_identical_numbers(benchmark, tmp_path):
+    """The CLI in a new process, on a subset with the same batches, reproduces the records."""
+    _, records, _ = benchmark
+    out = tmp_path / "cli"
+    sets = ["machines=[jcb_micro]", "strategies=[classic_load_sensing,ideal_bound]"]
+    cmd = [sys.executable, "-m", "experiments.cli", "benchmark", "--out", str(out)]
+    for item in sets:
+        cmd += ["--set", item]
+    subprocess.run(cmd, check=True, capture_output=True, text=True)
+    again = json.loads((out / "results.json").read_text())
+    assert len(again) == 4
+    for r in again:
+        assert r == _case(records, r["machine"], r["cycle"], r["strategy"])
+
+
+def test_the_run_directory_and_its_report(benchmark, tmp_path):
+    config, records, runs = benchmark
+    write_benchmark(config, records, runs, str(tmp_path))
+    names = set(os.listdir(tmp_path))
+    assert {"config.resolved.yaml", "manifest.json", "results.json", "results.csv"} <= names
+    assert json.loads((tmp_path / "results.json").read_text()) == json.loads(json.dumps(records))
+    manifest = json.loads((tmp_path / "manifest.json").read_text())
+    assert len(manifest["config_sha256"]) == 64 and "jax" in manifest["packages"]
+    images = sorted(n for n in names if n.endswith(".png"))
+    assert "loss_breakdown.png" in images
+    assert len([n for n in images if n.startswith("power_")]) == 4
+    assert len([n for n in images if n.startswith("sankey_")]) == 4
+    csv_lines = (tmp_path / "results.csv").read_text().strip().splitlines()
+    assert len(csv_lines) == 1 + len(records)
+
+    page = write_report(str(tmp_path))
+    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
+    if chromium is None:
+        pytest.skip("no chromium on PATH (.ci/run installs Debian's chromium package)")
+    dom = subprocess.run(
+        [chromium, "--headless", "--no-sandbox", "--disable-gpu", "--virtual-time-budget=10000",
+         "--dump-dom", f"file://{page}"],
+        check=True, capture_output=True, text=True, timeout=120,
+    ).stdout  # fmt: skip
+    assert '<table id="results">' in dom
+    assert dom.count("<tr>") == 1 + len(records)
+    assert f'data-images-rendered="{len(images)}"' in dom
+
+
+@pytest.mark.parametrize(
+    ("override", "named"),
+    [
+        ("machine=jcb_micro", "machine"),  # unknown key (the list is `machines`)
+        ("seeds=zero", "seeds"),  # wrong type
+        ("strategies=[fast_pump]", "strategies"),
+        ("cycles=[casoli_table3]", "cycles"),  # open loop: no reference for the operator
+        ("integrator.sim_dt=0.003", "integrator"),  # not a divisor of control_dt
+        ("reward.weights.heat=1", "reward.weights.heat"),
+    ],
+)
+def test_a_bad_benchmark_config_names_the_key(override, named):
+    with pytest.raises(ValueError, match=named):
+        load_config(None, [override], BenchmarkConfig)
+
+
+def test_the_shipped_configs_load():
+    from experiments.config import RunConfig
+
+    folder = os.path.join(os.path.dirname(__file__), "..", "experiments", "configs")
+    files = sorted(f for f in os.listdir(folder) if f.endswith(".yaml"))
+    assert "benchmark.yaml" in files
+    for name in files:
+        model = BenchmarkConfig if name == "benchmark.yaml" else RunConfig
+        load_config(os.path.join(folder, name), [], model)
+
+
+def test_report_of_a_directory_without_results_is_an_error(tmp_path):
+    with pytest.raises(ValueError, match=r"results\.json"):
+        write_report(str(tmp_path))
