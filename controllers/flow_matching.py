@@ -9,7 +9,7 @@ compensators hold, ``q_i = K_v,i a_i(s_i) sqrt(margin - preload_i)``, and the pu
 closed-centre block pressurises until something gives, so a pressure limiter trims the command,
 ``u = u* - cut``: an integral loop on the margin, ``cut -= k dt (excess - (p_pump - p_LS))``
 clipped to ``[0, u*]``, that stays at zero while the margin is below ``excess``; and the
-absolute limiter of :mod:`controllers.pump_margin` below the hydraulic cut-off. Its gain ``k``
+filtered ceiling of :mod:`controllers.pressure_limit` below the hydraulic cut-off. Its gain ``k``
 is checked by ``experiments/design_pump_margin_pid.py`` with the PID's loop analysis (I only).
 """
 
@@ -20,6 +20,8 @@ import numpy as np
 from jax import Array
 from jax import numpy as jnp
 
+from controllers import pressure_limit
+from controllers.pressure_limit import PressureLimitParams
 from excavator_env.params.types import MachineParams
 from excavator_env.plant.flow_sharing import spool_opening
 from excavator_env.plant.orifice import orifice_flow
@@ -38,12 +40,12 @@ class FlowMatchingParams(eqx.Module):
     oversupply: float  # [-]
     excess: float  # [Pa] margin at which the over-supply limiter starts to cut the command
     limiter_gain: float  # [1/(Pa s)]
-    pressure_limit: float  # [Pa] absolute delivery pressure at which the command is zero
-    limit_band: float  # [Pa]
+    limiter: PressureLimitParams
 
 
 class FlowMatchingState(NamedTuple):
     cut: Array  # [-] the over-supply limiter's trim of the command
+    ceiling: Array  # [-] the pressure limiter's ceiling
 
 
 def default_params(machine: MachineParams, machine_name: str) -> FlowMatchingParams:
@@ -61,14 +63,13 @@ def default_params(machine: MachineParams, machine_name: str) -> FlowMatchingPar
         oversupply=OVERSUPPLY,
         excess=margin + EXCESS_MARGIN,
         limiter_gain=LIMITER_GAIN,
-        pressure_limit=machine.fluid.p_tank + machine.ls.eh.cutoff,
-        limit_band=2.0e6,
+        limiter=pressure_limit.default_params(machine),
     )
 
 
 def init(params: FlowMatchingParams) -> FlowMatchingState:
     """The limiter starts open."""
-    return FlowMatchingState(cut=jnp.asarray(0.0))
+    return FlowMatchingState(cut=jnp.asarray(0.0), ceiling=pressure_limit.init())
 
 
 def demand(params: FlowMatchingParams, spool: Array) -> Array:
@@ -91,6 +92,6 @@ def update(
     wanted = jnp.minimum(params.oversupply * demand(params, spool) / params.full_flow, 1.0)
     excess = params.excess - (p_pump - p_ls)
     cut = jnp.clip(state.cut - params.limiter_gain * dt * excess, 0.0, wanted)
-    absolute = jnp.clip((params.pressure_limit - p_pump) / params.limit_band, 0.0, 1.0)
-    command = jnp.clip(wanted - cut, 0.0, absolute)
-    return command, FlowMatchingState(cut=cut)
+    ceiling = pressure_limit.update(params.limiter, state.ceiling, p_pump, dt)
+    command = jnp.clip(wanted - cut, 0.0, ceiling)
+    return command, FlowMatchingState(cut=cut, ceiling=ceiling)

@@ -16,9 +16,9 @@ at full flow. Gains per unit command keep the loop gain nearly constant over the
 ``g(u) (kp + ki dt z / (z - 1) + D(z))`` that the design analyses. The velocity form needs no
 separate anti-windup: the command itself is clipped.
 
-``u_max = clip((p_limit - p_pump) / limit_band, 0, 1)`` is the controller's pressure limiter:
-against a stalled actuator the margin cannot be met, and without it the command would wind up to
-full stroke behind the pump's hydraulic cut-off.
+``u_max`` is the filtered pressure limiter of :mod:`controllers.pressure_limit`: against a
+stalled actuator the margin cannot be met, and without it the command would wind up to full
+stroke behind the pump's hydraulic cut-off.
 
 The gains come from ``experiments/design_pump_margin_pid.py``, a loop-shaping design with
 python-control on linearisations of the pump side
@@ -33,6 +33,8 @@ import equinox as eqx
 from jax import Array
 from jax import numpy as jnp
 
+from controllers import pressure_limit
+from controllers.pressure_limit import PressureLimitParams
 from excavator_env.params.types import MachineParams
 
 # [1/Pa, 1/(Pa s), s/Pa] the design's gains per machine (experiments/design_pump_margin_pid.py)
@@ -51,20 +53,19 @@ class MarginPidParams(eqx.Module):
     kd: float  # [s/Pa] derivative gain per unit command
     derivative_time: float  # [s] time constant of the derivative filter
     schedule_floor: float  # [-] least value of the schedule factor
-    pressure_limit: float  # [Pa] absolute delivery pressure at which the limiter zeroes the command
-    limit_band: float  # [Pa] pressure below the limit over which the limiter acts
+    limiter: PressureLimitParams
 
 
 class MarginPidState(NamedTuple):
     command: Array  # [-] last displacement command
     derivative: Array  # [-] filtered derivative term before the schedule
     error: Array  # [Pa] last sample's margin error
+    ceiling: Array  # [-] the pressure limiter's ceiling
 
 
 def params_for(machine: MachineParams, gains: tuple[float, float, float]) -> MarginPidParams:
-    """The law with gains ``(kp, ki, kd)``: the LS regulator's margin as set point; the limiter
-    closes over the 2 MPa below the hydraulic cut-off [estimate], so that the cut-off stays a
-    back-up that the controller never leans on."""
+    """The law with gains ``(kp, ki, kd)``: the LS regulator's margin as set point, the
+    machine's pressure limiter."""
     kp, ki, kd = gains
     return MarginPidParams(
         margin=machine.ls.regulator.margin,
@@ -73,8 +74,7 @@ def params_for(machine: MachineParams, gains: tuple[float, float, float]) -> Mar
         kd=kd,
         derivative_time=DERIVATIVE_TIME,
         schedule_floor=SCHEDULE_FLOOR,
-        pressure_limit=machine.fluid.p_tank + machine.ls.eh.cutoff,
-        limit_band=2.0e6,
+        limiter=pressure_limit.default_params(machine),
     )
 
 
@@ -93,7 +93,7 @@ def init(params: MarginPidParams) -> MarginPidState:
     """Command and error at zero: the pump starts destroked at standby, its margin met, as an
     idling pump waits for demand."""
     zero = jnp.asarray(0.0)
-    return MarginPidState(command=zero, derivative=zero, error=zero)
+    return MarginPidState(command=zero, derivative=zero, error=zero, ceiling=pressure_limit.init())
 
 
 def schedule(params: MarginPidParams, command: Array) -> Array:
@@ -113,11 +113,11 @@ def update(
     commands are not used: this law is pure feedback)."""
     del spool
     error = params.margin - (p_pump - p_ls)
-    ceiling = jnp.clip((params.pressure_limit - p_pump) / params.limit_band, 0.0, 1.0)
+    ceiling = pressure_limit.update(params.limiter, state.ceiling, p_pump, dt)
     a = jnp.exp(-dt / params.derivative_time)
     change = error - state.error
     derivative = a * state.derivative + (1.0 - a) * params.kd * change / dt
     increment = params.kp * change + params.ki * dt * error + derivative - state.derivative
     command = state.command + schedule(params, state.command) * increment
     command = jnp.clip(command, 0.0, ceiling)
-    return command, MarginPidState(command=command, derivative=derivative, error=error)
+    return command, MarginPidState(command, derivative, error, ceiling)

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from baselines.ideal_bound import _actuator_power, ideal_bound
-from controllers import flow_matching, pump_margin
+from controllers import flow_matching, pressure_limit, pump_margin
 from controllers.pump_margin_design import OPERATING_POINTS, linearise, margins, meets_targets
 from excavator_env.cycles import get_cycle
 from excavator_env.cycles.jcmas import inverse_kinematics
@@ -15,6 +15,7 @@ from excavator_env.params import MACHINES, get_machine
 from experiments.design_pump_margin_pid import flow_matching_limiter
 
 CONTROL_DT = 0.02  # [s] the environments' and benchmark's control interval
+LIMITER_RESIDUE = 1e-3  # [-] command left after ten filter times at the limit: exp(-10) ~ 5e-5
 CLOSED_CYCLE_WORK = 0.01  # [-] net work over a cycle that returns to its start, share of gross
 # (finite differences of the reference's velocity at 50 Hz)
 
@@ -62,9 +63,23 @@ def test_pid_raises_the_command_below_its_margin_and_obeys_the_limiter():
     for _ in range(200):
         command, state = pump_margin.update(params, state, low, p_ls, spool, CONTROL_DT)
     assert float(command) == pytest.approx(1.0)  # wound up against an unmet margin, clipped
-    stalled = params.pressure_limit  # delivery at the limiter's zero
-    command, _ = pump_margin.update(params, state, stalled, stalled - 1e6, spool, CONTROL_DT)
-    assert float(command) == 0.0
+    stalled = params.limiter.pressure_limit  # delivery at the limiter's zero, margin unmet
+    for _ in range(round(10 * params.limiter.filter_time / CONTROL_DT)):
+        command, state = pump_margin.update(params, state, stalled, stalled - 1e6, spool,
+                                            CONTROL_DT)  # fmt: skip
+    assert float(command) < LIMITER_RESIDUE
+
+
+def test_the_pressure_limiter_filters_its_ceiling():
+    """One sample at the limit only starts to close the ceiling (the filter's 0.2 s), so that a
+    dead-headed gallery cannot make it chatter; held there, the ceiling closes."""
+    params = pressure_limit.default_params(get_machine("casoli_9t"))
+    ceiling = pressure_limit.update(
+        params, pressure_limit.init(), params.pressure_limit, CONTROL_DT
+    )
+    assert float(ceiling) == pytest.approx(np.exp(-CONTROL_DT / params.filter_time), rel=1e-6)
+    below = params.pressure_limit - 2 * params.band
+    assert float(pressure_limit.update(params, ceiling, below, CONTROL_DT)) > float(ceiling)
 
 
 def test_flow_matching_follows_the_spools_and_trims_over_supply():

@@ -30,7 +30,9 @@ def runs():
     for machine_name in MACHINES:
         machine = get_machine(machine_name)
         for circuit_name, (circuit, pump_law) in CIRCUITS.items():
-            pump_params = None if pump_law is None else pump_law.default_params(machine)
+            pump_params = (
+                None if pump_law is None else pump_law.default_params(machine, machine_name)
+            )
             for n_sub in (DEFAULT_SUBSTEPS, 2 * DEFAULT_SUBSTEPS):
                 _, ledger, series = simulate_spool_cycle(
                     circuit, machine, jnp.asarray(cycle.spool), cycle.start_angles(machine),
