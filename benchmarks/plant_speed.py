@@ -38,9 +38,7 @@ def make_rollout(machine):
 
         def interval(state, spool):
             command = open_centre.Command(spool=spool, speed=speed)
-            state, energies, _ = hold_substeps(
-                open_centre.step, machine, state, command, SIM_DT, N_SUB
-            )
+            state, energies = hold_substeps(open_centre, machine, state, command, SIM_DT, N_SUB)
             return state, energies["input"]
 
         return jax.lax.scan(interval, state0, commands)[1].sum()

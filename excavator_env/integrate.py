@@ -5,7 +5,6 @@ dt)`` and ``rhs(params, state, command)``; the controller provides ``command_fn`
 """
 
 import math
-from collections.abc import Callable
 from typing import Any
 
 import diffrax
@@ -13,7 +12,7 @@ import jax
 from jax import Array
 from jax import numpy as jnp
 
-from excavator_env.energy import LOSS_KEYS, Ledger, ledger_add, ledger_init, with_residual
+from excavator_env.energy import LOSS_KEYS, with_residual
 
 SUBSTEP_RTOL = 1e-9  # relative tolerance on control_dt / sim_dt being an integer
 REFERENCE_RTOL = 1e-7  # [-] reference solve: relative error per step, far below the 1 % tests
@@ -38,17 +37,29 @@ def n_substeps(control_dt: float, sim_dt: float) -> int:
 
 
 def hold_substeps(
-    step_fn: Callable, params: Any, state: Any, command: Any, sim_dt: float, n: int
-) -> tuple[Any, dict[str, Array], Ledger]:
-    """Run ``n`` plant steps with the command held; return state, summed energies, ledger."""
+    circuit: Any, params: Any, state: Any, command: Any, sim_dt: float, n: int
+) -> tuple[Any, dict[str, Array]]:
+    """Run ``n`` plant steps of ``circuit.step`` with the command held; the new state and the
+    interval's energies [J] with every ledger key.
 
-    def body(carry: tuple[Any, Ledger], _: None) -> tuple[tuple[Any, Ledger], None]:
-        st, led = carry
+    The steps' flow energies are summed (ten float32 terms: no compensation needed; the episode
+    ledgers compensate). The entries that are changes of a state function
+    (``circuit.state_energies``: stored oil energy, the front's mechanical energy) telescope over
+    the interval, so they are taken once, from its end states, instead of every step.
+    """
+
+    def body(carry: tuple[Any, dict[str, Array]], _: None):
+        st, total = carry
         st, energies = step_fn(params, st, command, sim_dt)
-        return (st, ledger_add(led, with_residual(energies))), None
+        return (st, {k: total[k] + energies[k] for k in total}), None
 
-    (state, interval), _ = jax.lax.scan(body, (state, ledger_init()), None, length=n)
-    return state, interval.total, interval
+    step_fn = circuit.step
+    zero = jnp.zeros((), jnp.result_type(float))
+    probe = jax.eval_shape(lambda: step_fn(params, state, command, sim_dt)[1])
+    (end, total), _ = jax.lax.scan(body, (state, dict.fromkeys(probe, zero)), None, length=n)
+    before, after = circuit.state_energies(params, state), circuit.state_energies(params, end)
+    total.update({key: after[key] - before[key] for key in after})
+    return end, with_residual(total)
 
 
 def reference_interval(

@@ -89,8 +89,7 @@ def _substeps(circuit: ModuleType, machine: MachineParams, control_dt: float, n_
     sim_dt = control_dt / n_sub
 
     def advance(plant, command):
-        plant, energies, _ = hold_substeps(circuit.step, machine, plant, command, sim_dt, n_sub)
-        return plant, energies
+        return hold_substeps(circuit, machine, plant, command, sim_dt, n_sub)
 
     return advance
 
@@ -197,7 +196,7 @@ def simulate_open_loop(
 
     def interval(carry, command):
         plant, led = carry
-        plant, energies, _ = hold_substeps(circuit.step, machine, plant, command, sim_dt, n_sub)
+        plant, energies = hold_substeps(circuit, machine, plant, command, sim_dt, n_sub)
         record = {**circuit.outputs(machine, plant), "state": plant, "ledger_step": energies}
         return (plant, ledger_add(led, energies)), record
 

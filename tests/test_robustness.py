@@ -50,7 +50,7 @@ def random_episodes(request):
             command = circuit.Command(spool=command_row[:3], speed=speed)
             if circuit_name == "electro_hydraulic":
                 command = command._replace(displacement=0.5 * (command_row[3] + 1.0))
-            state, energies, _ = hold_substeps(circuit.step, machine, state, command, SIM_DT, 10)
+            state, energies = hold_substeps(circuit, machine, state, command, SIM_DT, 10)
             totals = {k: totals[k] + energies[k] for k in totals}
             low = jnp.minimum(jnp.min(state.p_a), jnp.min(state.p_b))
             return (state, totals), (low, state.p_sys)

@@ -11,6 +11,7 @@ from excavator_env.circuits.load_sensing import (
     initial_state,
     mechanical_energy,
     outputs,
+    state_energies,
     stored_energy,
 )
 from excavator_env.circuits.load_sensing import step as _ls_step
@@ -18,5 +19,6 @@ from excavator_env.circuits.load_sensing import step as _ls_step
 step = partial(_ls_step, regulator="eh")
 
 __all__ = [
-    "Command", "initial_state", "mechanical_energy", "outputs", "step", "stored_energy",
+    "Command", "initial_state", "mechanical_energy", "outputs", "state_energies", "step",
+    "stored_energy",
 ]  # fmt: skip

@@ -28,6 +28,13 @@ def mechanical_energy(params: MachineParams, theta: Array, omega: Array) -> Arra
     return linkage.potential_energy(lk, theta) + linkage.kinetic_energy(lk, theta, omega)
 
 
+def work_potential(params: MachineParams, theta: Array, omega: Array) -> Array:
+    """[J] potential plus kinetic energy minus the constant tip force's potential ``F . r_tip``:
+    its change over any interval is the actuators' net work on the front (``actuator_work``)."""
+    lk = params.linkage
+    return mechanical_energy(params, theta, omega) - lk.tip_force @ linkage.tip_position(lk, theta)
+
+
 def chamber_capacitances(params: MachineParams, x: Array) -> tuple[Array, Array]:
     """[m^3/Pa] of both chambers of each cylinder, their work-line hoses lumped in (DESIGN.md 3:
     a hose node of its own would have a ~0.06 ms time constant)."""
@@ -86,7 +93,6 @@ class FrontStep(NamedTuple):
     omega: Array  # [rad/s]
     z: Array  # [m] bristle deflections
     actuators: Array  # [J] friction, end stops and leakage over the step
-    actuator_work: Array  # [J] change of mechanical energy minus work of external tip forces
 
 
 def advance(
@@ -97,10 +103,12 @@ def advance(
     p_a: Array,
     p_b: Array,
     dt: float,
+    x: Array,
+    jac: Array,
 ) -> FrontStep:
-    """Move the front over ``dt`` under the new chamber pressures (symplectic Euler)."""
+    """Move the front over ``dt`` under the new chamber pressures (symplectic Euler); ``x`` and
+    ``jac`` are :func:`geometry` at ``theta``, which the circuit step has already computed."""
     fl, cyl, lk = params.fluid, params.cylinders, params.linkage
-    x, jac = geometry(params, theta)
     v = jac * omega
     stroke = lk.cylinder_stroke
     fr = cyl.friction
@@ -117,14 +125,8 @@ def advance(
     v_new = jac * omega_new
     friction_power = (f_friction_explicit + f_spring + damping * v_new) * v_new
     _, _, leak_loss = cylinder.leakage(cyl, fl, p_a, p_b)
-    tip_shift = linkage.tip_position(lk, theta_new) - linkage.tip_position(lk, theta)
-    work = (
-        mechanical_energy(params, theta_new, omega_new)
-        - mechanical_energy(params, theta, omega)
-        - lk.tip_force @ tip_shift
-    )
     return FrontStep(
-        theta_new, omega_new, z_new, (jnp.sum(friction_power) + jnp.sum(leak_loss)) * dt, work
+        theta_new, omega_new, z_new, (jnp.sum(friction_power) + jnp.sum(leak_loss)) * dt
     )
 
 

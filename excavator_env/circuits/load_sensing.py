@@ -281,7 +281,6 @@ def _bench_step(
         "compensators": jnp.sum(through - metering) * dt,
         "hoses": dp_line * q_pump * dt,
         "actuator_work": jnp.sum(mid_load * q_loads) * dt,
-        "fluid_stored": stored_energy(params, new) - stored_energy(params, state),
     }
     return new, energies
 
@@ -486,7 +485,7 @@ def _excavator_step(
     metering = (state.p_sys - f.p_c_a) * in_a + (state.p_sys - f.p_c_b) * in_b
     through = (g_sys - g_a - dp_a) * in_a + (g_sys - g_b - dp_b) * in_b
     shaft = sup.out.shaft_power
-    moved = front.advance(params, state.theta, state.omega, state.z, p_a, p_b, dt)
+    moved = front.advance(params, state.theta, state.omega, state.z, p_a, p_b, dt, x, jac)
     new = ExcavatorState(
         theta=moved.theta, omega=moved.omega, p_a=p_a, p_b=p_b, p_sys=state.p_sys + d_sys,
         spool=spool, alpha=alpha_new, rate=rate_new, alpha_set=alpha_set, z=moved.z, speed=speed,
@@ -510,8 +509,6 @@ def _excavator_step(
         )
         * dt,
         "actuators": moved.actuators,
-        "actuator_work": moved.actuator_work,
-        "fluid_stored": stored_energy(params, new) - stored_energy(params, state),
     }
     return new, energies
 
@@ -523,7 +520,8 @@ def step(
     dt: float,
     regulator: str = "ls",
 ) -> tuple[Any, dict[str, Array]]:
-    """Advance the plant (a rig or an excavator) by ``dt`` [s]; new state and energies [J].
+    """Advance the plant (a rig or an excavator) by ``dt`` [s]; new state and energies [J]
+    of the flows (changes of :func:`state_energies` are the integrator's, once per interval).
 
     ``regulator`` is ``"ls"`` (FC + PC spools) or ``"eh"`` (commanded displacement).
     """  # fmt: skip
@@ -540,6 +538,18 @@ def stored_energy(params: BenchParams | MachineParams, state: Any) -> Array:
     return compression_energy(fl, _excavator_gallery_capacitance(params), state.p_sys) + (
         front.chamber_energy(params, state.theta, state.p_a, state.p_b)
     )
+
+
+def state_energies(params: BenchParams | MachineParams, state: Any) -> dict[str, Array]:
+    """[J] the state functions whose changes are ledger entries: ``fluid_stored`` and, on an
+    excavator, ``actuator_work`` (mechanical energy with the tip load's potential; a rig's load
+    valves take their work as a flow, in the step)."""
+    if isinstance(params, BenchParams):
+        return {"fluid_stored": stored_energy(params, state)}
+    return {
+        "actuator_work": front.work_potential(params, state.theta, state.omega),
+        "fluid_stored": stored_energy(params, state),
+    }
 
 
 def mechanical_energy(params: MachineParams, state: ExcavatorState) -> Array:

@@ -239,7 +239,8 @@ def step(
 ) -> tuple[PlantState, dict[str, Array]]:
     """Advance the plant by ``dt`` [s]; return the new state and this step's energies [J].
 
-    The energies carry every ledger key except ``residual`` (see :mod:`excavator_env.energy`).
+    The energies carry the flows' ledger keys; ``actuator_work`` and ``fluid_stored`` are
+    changes of :func:`state_energies`, which the integrator takes once per control interval.
     """
     fl, pav_p = params.fluid, params.pav
     x, jac = front.geometry(params, state.theta)
@@ -291,15 +292,13 @@ def step(
     powers = _hydraulic_powers(params, f._replace(shaft_power=shaft), p_sys, p_a, p_b)
 
     # cylinders + linkage
-    moved = front.advance(params, state.theta, state.omega, state.z, p_a, p_b, dt)
+    moved = front.advance(params, state.theta, state.omega, state.z, p_a, p_b, dt, x, jac)
     new = PlantState(
         theta=moved.theta, omega=moved.omega, p_a=p_a, p_b=p_b, p_sys=p_sys, spool=spool,
         pav=state.pav + dy, z=moved.z, speed=speed,
     )  # fmt: skip
     energies = {key: value * dt for key, value in powers.items()}
     energies["actuators"] = moved.actuators
-    energies["actuator_work"] = moved.actuator_work
-    energies["fluid_stored"] = _stored_energy(params, new) - _stored_energy(params, state)
     return new, energies
 
 
@@ -351,6 +350,15 @@ def mechanical_energy(params: MachineParams, state: PlantState) -> Array:
 def stored_energy(params: MachineParams, state: PlantState) -> Array:
     """[J] compression energy stored in the oil."""
     return _stored_energy(params, state)
+
+
+def state_energies(params: MachineParams, state: PlantState) -> dict[str, Array]:
+    """[J] the state functions whose changes are ledger entries: ``actuator_work`` (mechanical
+    energy with the tip load's potential) and ``fluid_stored``."""
+    return {
+        "actuator_work": front.work_potential(params, state.theta, state.omega),
+        "fluid_stored": _stored_energy(params, state),
+    }
 
 
 def initial_state(params: MachineParams, theta: Array) -> PlantState:

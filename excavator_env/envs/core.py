@@ -363,8 +363,8 @@ def step(
     del key
     machine = _episode_machine(params, state)
     command = _command(env, params, state, action)
-    plant, energies, _ = hold_substeps(
-        env.circuit.step, machine, state.plant, command, env.sim_dt, env.n_sub
+    plant, energies = hold_substeps(
+        env.circuit, machine, state.plant, command, env.sim_dt, env.n_sub
     )
     ledger = ledger_add(state.ledger, energies)
     out = env.circuit.outputs(machine, plant)
