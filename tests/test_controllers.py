@@ -12,7 +12,7 @@ from controllers.pump_margin_design import OPERATING_POINTS, linearise, margins,
 from excavator_env.cycles import get_cycle
 from excavator_env.cycles.jcmas import inverse_kinematics
 from excavator_env.params import MACHINES, get_machine
-from experiments.design_pump_margin_pid import flow_matching_limiter
+from experiments.design_pump_margin_pid import flow_matching_limiter, report
 
 CONTROL_DT = 0.02  # [s] the environments' and benchmark's control interval
 LIMITER_RESIDUE = 1e-3  # [-] command left after ten filter times at the limit: exp(-10) ~ 5e-5
@@ -34,6 +34,8 @@ def test_shipped_pid_gains_meet_the_margins_at_every_operating_point(linearisati
         found = margins(lin, params, CONTROL_DT)
         assert meets_targets(found), (point.name, found)
         assert 0.0 < lin.command < 1.0
+    # the design script's own check, which it prints and exits on
+    assert report(machine_name, params, "pump_margin_pid", CONTROL_DT)
 
 
 @pytest.mark.parametrize("machine_name", list(MACHINES))
