@@ -13,9 +13,7 @@ from baselines import BASELINES, BOUND
 from experiments.benchmark import run_benchmark, write_benchmark
 from experiments.config import BenchmarkConfig, load_config
 from experiments.report import write_report
-
-LEDGER_CLOSURE = 0.005  # DESIGN.md section 4: residual within 0.5 % of input over a cycle
-TRACKING_RMS, TRACKING_MAX = 0.03, 0.10  # DESIGN.md section 5, shares of each stroke
+from tests.test_excavator_circuits import LEDGER_CLOSURE, TRACKING_MAX, TRACKING_RMS
 
 
 @pytest.fixture(scope="module")

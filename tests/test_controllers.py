@@ -15,6 +15,7 @@ from excavator_env.params import MACHINES, get_machine
 from experiments.design_pump_margin_pid import flow_matching_limiter, report
 
 CONTROL_DT = 0.02  # [s] the environments' and benchmark's control interval
+FLOAT32_REL = 1e-6  # [-] one float32 evaluation against its closed form
 LIMITER_RESIDUE = 1e-3  # [-] command left after ten filter times at the limit: exp(-10) ~ 5e-5
 CLOSED_CYCLE_WORK = 0.01  # [-] net work over a cycle that returns to its start, share of gross
 # (finite differences of the reference's velocity at 50 Hz)
@@ -79,7 +80,8 @@ def test_the_pressure_limiter_filters_its_ceiling():
     ceiling = pressure_limit.update(
         params, pressure_limit.init(), params.pressure_limit, CONTROL_DT
     )
-    assert float(ceiling) == pytest.approx(np.exp(-CONTROL_DT / params.filter_time), rel=1e-6)
+    one_sample = np.exp(-CONTROL_DT / params.filter_time)
+    assert float(ceiling) == pytest.approx(one_sample, rel=FLOAT32_REL)
     below = params.pressure_limit - 2 * params.band
     assert float(pressure_limit.update(params, ceiling, below, CONTROL_DT)) > float(ceiling)
 
@@ -115,4 +117,4 @@ def test_inverse_dynamics_does_no_net_work_over_a_closed_cycle(machine_name, cyc
                                        jnp.asarray(cycle.v_ref), theta0, CONTROL_DT))  # fmt: skip
     gross = np.maximum(power, 0.0).sum() * CONTROL_DT
     assert abs(power.sum() * CONTROL_DT) < CLOSED_CYCLE_WORK * gross
-    assert ideal_bound(machine, cycle)["input"] == pytest.approx(gross, rel=1e-6)
+    assert ideal_bound(machine, cycle)["input"] == pytest.approx(gross, rel=FLOAT32_REL)
