@@ -52,7 +52,6 @@ class Linearisation(NamedTuple):
     b: np.ndarray
     c: np.ndarray
     command: float  # [-] the equilibrium's displacement command
-    flow_share: float  # [-] pump flow as a share of its ideal full-stroke flow
 
 
 def _scales(machine: MachineParams) -> np.ndarray:
@@ -94,7 +93,7 @@ def linearise(machine: MachineParams, point: OperatingPoint) -> Linearisation:
         a = np.asarray(jax.jacfwd(rates, argnums=0)(z0, v[2]))
         b = np.asarray(jax.jacfwd(rates, argnums=1)(z0, v[2]))[:, None]
         c = np.asarray(jax.grad(margin)(z0))[None, :]
-    return Linearisation(a, b, c, float(v[2]), float(v[1]))
+    return Linearisation(a, b, c, float(v[2]))
 
 
 def pid_transfer(params: MarginPidParams, dt: float) -> control.TransferFunction:

@@ -8,7 +8,6 @@ what is left of ``input``: the measured imbalance, never forced to zero.
 
 from typing import NamedTuple
 
-import jax
 from jax import Array
 from jax import numpy as jnp
 
@@ -54,8 +53,3 @@ def shares(energy: dict[str, float]) -> dict[str, float]:
     """Fractions of ``input`` (0.32, not 32) per loss category and actuator work."""
     total = energy["input"]
     return {key: float(energy[key]) / total if total else 0.0 for key in SHARE_KEYS}
-
-
-def tree_to_float(tree: dict[str, Array]) -> dict[str, float]:
-    """Host floats of a dict of scalars."""
-    return {k: float(v) for k, v in jax.device_get(tree).items()}

@@ -13,7 +13,6 @@ target (the tests check the same).
 
 import argparse
 import itertools
-import warnings
 
 import equinox as eqx
 import numpy as np
@@ -35,10 +34,10 @@ KI_GRID = tuple(np.geomspace(5e-7, 2e-5, 17))  # [1/(Pa s)] per unit command
 KD_GRID = (0.0, 1e-9, 3e-9, 1e-8)  # [s/Pa] per unit command
 
 
-def design(machine_name: str, control_dt: float) -> tuple[tuple[float, float, float], list]:
-    """The chosen gains (3 significant digits) and the machine's linearisations."""
+def design(machine_name: str, lins: list, control_dt: float) -> tuple[float, float, float]:
+    """The chosen gains (3 significant digits) for the machine's linearisations ``lins`` (one per
+    operating point)."""
     machine = get_machine(machine_name)
-    lins = [linearise(machine, point) for point in OPERATING_POINTS]
     best, best_bandwidth = None, -np.inf
     for gains in itertools.product(KP_GRID, KI_GRID, KD_GRID):
         params = pump_margin.params_for(machine, gains)
@@ -49,12 +48,14 @@ def design(machine_name: str, control_dt: float) -> tuple[tuple[float, float, fl
                 best, best_bandwidth = tuple(float(f"{g:.3g}") for g in gains), bandwidth
     if best is None:
         raise SystemExit(f"{machine_name}: no gains on the grid meet the targets")
-    return best, lins
+    return best
 
 
-def report(machine_name: str, params: MarginPidParams, label: str, control_dt: float) -> bool:
-    """Print the margins of ``params`` per operating point; True if all meet the targets."""
-    lins = [linearise(get_machine(machine_name), point) for point in OPERATING_POINTS]
+def report(
+    machine_name: str, params: MarginPidParams, label: str, control_dt: float, lins: list
+) -> bool:
+    """Print the margins of ``params`` at each operating point's linearisation in ``lins``; True
+    if all meet the targets."""
     print(f"{machine_name}, {label}: kp {params.kp:.3g} 1/Pa, ki {params.ki:.3g} 1/(Pa s), "
           f"kd {params.kd:.3g} s/Pa, schedule floor {params.schedule_floor}, "
           f"control_dt {control_dt} s")  # fmt: skip
@@ -79,16 +80,17 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--control-dt", type=float, default=0.02)
     args = parser.parse_args()
-    warnings.filterwarnings("ignore", module="control")  # its 'frd' fallback note per call
     print(f"targets: gain margin >= {GAIN_MARGIN_DB} dB, phase margin >= {PHASE_MARGIN_DEG} deg")
     ok = True
     for name in MACHINES:
-        gains, _ = design(name, args.control_dt)
-        print(f"{name}: designed {gains}, shipped {pump_margin.DESIGNED_GAINS.get(name)}")
         machine = get_machine(name)
+        lins = [linearise(machine, point) for point in OPERATING_POINTS]
+        gains = design(name, lins, args.control_dt)
+        print(f"{name}: designed {gains}, shipped {pump_margin.DESIGNED_GAINS.get(name)}")
         shipped = pump_margin.default_params(machine, name)
-        ok &= report(name, shipped, "pump_margin_pid", args.control_dt)
-        ok &= report(name, flow_matching_limiter(machine), "flow_matching limiter", args.control_dt)
+        ok &= report(name, shipped, "pump_margin_pid", args.control_dt, lins)
+        limiter = flow_matching_limiter(machine)
+        ok &= report(name, limiter, "flow_matching limiter", args.control_dt, lins)
     return 0 if ok else 1
 
 

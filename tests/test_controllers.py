@@ -1,7 +1,5 @@
 """Pump laws and the ideal bound: the PID design's margins, the laws' limits, inverse dynamics."""
 
-import warnings
-
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -23,9 +21,7 @@ CLOSED_CYCLE_WORK = 0.01  # [-] net work over a cycle that returns to its start,
 
 @pytest.fixture(scope="module")
 def linearisations():
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return {m: [linearise(get_machine(m), p) for p in OPERATING_POINTS] for m in MACHINES}
+    return {m: [linearise(get_machine(m), p) for p in OPERATING_POINTS] for m in MACHINES}
 
 
 @pytest.mark.parametrize("machine_name", list(MACHINES))
@@ -36,7 +32,7 @@ def test_shipped_pid_gains_meet_the_margins_at_every_operating_point(linearisati
         assert meets_targets(found), (point.name, found)
         assert 0.0 < lin.command < 1.0
     # the design script's own check, which it prints and exits on
-    assert report(machine_name, params, "pump_margin_pid", CONTROL_DT)
+    assert report(machine_name, params, "pump_margin_pid", CONTROL_DT, linearisations[machine_name])
 
 
 @pytest.mark.parametrize("machine_name", list(MACHINES))
