@@ -19,7 +19,7 @@ from excavator_env.plant.hose import hose_capacitance
 
 def geometry(params: MachineParams, theta: Array) -> tuple[Array, Array]:
     """Strokes [m] and stroke rates per joint rate [m/rad], shape (3,) each."""
-    return linkage.strokes(params.linkage, theta), linkage.stroke_jacobian(params.linkage, theta)
+    return linkage.strokes_and_jacobian(params.linkage, theta)
 
 
 def mechanical_energy(params: MachineParams, theta: Array, omega: Array) -> Array:
@@ -32,7 +32,8 @@ def work_potential(params: MachineParams, theta: Array, omega: Array) -> Array:
     """[J] potential plus kinetic energy minus the constant tip force's potential ``F . r_tip``:
     its change over any interval is the actuators' net work on the front (``actuator_work``)."""
     lk = params.linkage
-    return mechanical_energy(params, theta, omega) - lk.tip_force @ linkage.tip_position(lk, theta)
+    tip_potential = jnp.sum(lk.tip_force * linkage.tip_position(lk, theta))
+    return mechanical_energy(params, theta, omega) - tip_potential
 
 
 def chamber_capacitances(params: MachineParams, x: Array) -> tuple[Array, Array]:
@@ -85,7 +86,7 @@ def solve_3x3(a: Array, b: Array) -> Array:
     an LU factorisation (benchmarks/plant_speed.py).
     """
     c0, c1, c2 = jnp.cross(a[1], a[2]), jnp.cross(a[2], a[0]), jnp.cross(a[0], a[1])
-    return (c0 * b[0] + c1 * b[1] + c2 * b[2]) / jnp.dot(a[0], c0)
+    return (c0 * b[0] + c1 * b[1] + c2 * b[2]) / jnp.sum(a[0] * c0)
 
 
 class FrontStep(NamedTuple):
@@ -120,7 +121,8 @@ def advance(
     rod_force_explicit = cylinder.piston_force(cyl, fl, p_a, p_b) - f_friction_explicit - f_spring
     gen = generalised_forces(params, theta, omega, rod_force_explicit, jac)
     mass = linkage.mass_matrix(lk, theta)
-    omega_new = solve_3x3(mass + dt * jnp.diag(jac * jac * damping), mass @ omega + dt * gen)
+    momentum = jnp.sum(mass * omega, axis=1)  # M omega, fused (a 3x3 dot is a kernel call)
+    omega_new = solve_3x3(mass + dt * jnp.diag(jac * jac * damping), momentum + dt * gen)
     theta_new = theta + dt * omega_new
     v_new = jac * omega_new
     friction_power = (f_friction_explicit + f_spring + damping * v_new) * v_new

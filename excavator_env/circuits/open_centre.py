@@ -338,7 +338,7 @@ def rhs(params: MachineParams, state: PlantState, command: Command) -> tuple[Pla
     )
     powers = _hydraulic_powers(params, f, state.p_sys, state.p_a, state.p_b)
     powers["actuators"] = actuator_loss
-    powers["tip_power"] = lk.tip_force @ linkage.tip_velocity(lk, state.theta, state.omega)
+    powers["tip_power"] = jnp.sum(lk.tip_force * linkage.tip_velocity(lk, state.theta, state.omega))
     return derivative, powers
 
 
