@@ -12,6 +12,11 @@ after a warm-up run; env steps per second = batch x steps / wall time.
 * ``sync_vector_env``: Gymnasium's ``SyncVectorEnv`` over 64 single envs (what a user gets
   without the batched shells);
 * ``reference_solver``: one env's control steps through the adaptive float64 reference solve.
+
+``vector_env_to_functional`` is the VectorEnv's share of the core at 1,024 from INTERLEAVED
+pairs of runs (a core scan, then as many VectorEnv steps), the median of the pairs' ratios: on
+a shared VM whose speed drifts by 10-25 % between runs minutes apart, the paths' separate
+medians can give a ratio off by as much.
 """
 
 import argparse
@@ -40,6 +45,7 @@ FUNCTIONAL = {1: 2000, 64: 200, 1024: 50, 4096: 20}  # batch -> scanned steps pe
 SHELL_STEPS = 20  # Python-driven steps per run of the vector shells
 SYNC_BATCH, SYNC_STEPS = 64, 10
 REFERENCE_STEPS = 5  # control steps through the adaptive solver per run
+INTERLEAVED_PAIRS = 10  # core-scan / VectorEnv pairs for the ratio at 1,024
 
 
 def _median_wall(run: Callable[[], object]) -> tuple[float, float]:
@@ -55,8 +61,8 @@ def _median_wall(run: Callable[[], object]) -> tuple[float, float]:
     return first, statistics.median(walls)
 
 
-def functional(core: Excavator, batch: int, steps: int) -> tuple[float, float]:
-    """(compile s, env steps per s) of a jitted, vmapped scan of the core's step."""
+def functional_run(core: Excavator, batch: int, steps: int) -> Callable[[], jax.Array]:
+    """A call that rolls ``batch`` envs out for ``steps`` steps: a jitted, vmapped scan."""
     params = default_params(core)
 
     def episode(key):
@@ -71,7 +77,12 @@ def functional(core: Excavator, batch: int, steps: int) -> tuple[float, float]:
 
     run = jax.jit(jax.vmap(episode))
     keys = jax.random.split(jax.random.PRNGKey(0), batch)
-    first, wall = _median_wall(lambda: run(keys))
+    return lambda: run(keys)
+
+
+def functional(core: Excavator, batch: int, steps: int) -> tuple[float, float]:
+    """(compile s, env steps per s) of the core's jitted scan."""
+    first, wall = _median_wall(functional_run(core, batch, steps))
     return first - wall, batch * steps / wall
 
 
@@ -84,6 +95,22 @@ def shell(env, actions: np.ndarray, step: Callable) -> float:
 
     _, wall = _median_wall(run)
     return actions.shape[0] * actions.shape[1] / wall
+
+
+def interleaved_ratio(core: Excavator, env: ExcavatorVectorEnv, actions: np.ndarray) -> float:
+    """Median over INTERLEAVED_PAIRS of (VectorEnv steps/s) / (core steps/s) at one batch."""
+    run = functional_run(core, actions.shape[1], actions.shape[0])
+    jax.block_until_ready(run())
+    ratios = []
+    for _ in range(INTERLEAVED_PAIRS):
+        start = time.perf_counter()
+        jax.block_until_ready(run())
+        core_wall = time.perf_counter() - start
+        start = time.perf_counter()
+        for a in actions:
+            env.step(a)
+        ratios.append(core_wall / (time.perf_counter() - start))
+    return statistics.median(ratios)
 
 
 def reference_solver(core: Excavator) -> float:
@@ -127,6 +154,9 @@ def main() -> None:
         rate = shell(env, actions, lambda e, a: e.step(a))
         results.append({"path": path, "batch": 1024, "env_steps_per_s": rate})
         print(f"{path} batch 1024: {rate:,.0f} env steps/s")
+        if path == "vector_env":
+            ratio = interleaved_ratio(core, env, actions)
+            print(f"vector_env / functional at 1024, interleaved: {ratio:.3f}")
     sync = gym.vector.SyncVectorEnv(
         [lambda: ExcavatorEnv(MACHINE, CIRCUIT, action_mode=MODE)] * SYNC_BATCH
     )
@@ -151,6 +181,11 @@ def main() -> None:
         "compile_s_per_batch": compile_s,
         "repeats": REPEATS,
         "results": results,
+        "vector_env_to_functional": {
+            "batch": 1024,
+            "interleaved_pairs": INTERLEAVED_PAIRS,
+            "median_ratio": ratio,
+        },
     }
     with open(args.out, "w") as fh:
         json.dump(record, fh, indent=2)

@@ -21,6 +21,8 @@ ACTION_NAMES = {
     "pump": ("pump",),
     "pump_valves": ("pump", "boom", "arm", "bucket"),
 }
+RESET_SLOT_SHARE = 16  # a vector step resets up to num_envs / 16 envs alone (random actions at
+# 1,024 envs end 9 episodes a step on average, 34 at the 90th percentile), more all at once
 SEED_BITS = 31  # unseeded resets draw their JAX seed from the env's np_random in [0, 2^31)
 # Keys are raw uint32 pairs (jax.random.PRNGKey), so that a batched select can pick between them
 
@@ -220,15 +222,25 @@ class ExcavatorVectorEnv(VectorEnv):
         if not (isinstance(num_envs, int) and num_envs >= 1):
             raise ValueError(f"num_envs: must be an integer >= 1, got {num_envs!r}")
         self.core = Excavator.make(machine, circuit, cycle, action_mode, control_dt, sim_dt)
-        self.params = default_params(self.core, reward) if params is None else params
         self.num_envs = num_envs
+        self._mode = mode
         self.metadata = {"autoreset_mode": mode, "render_modes": []}
         self.single_observation_space, self.single_action_space = _spaces(self.core)
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
         self.render_mode = None
-        self._batched = batched_functions(self.core, self.params, num_envs, mode)
+        self.set_params(default_params(self.core, reward) if params is None else params)
         self._carry = None
+
+    @property
+    def params(self) -> EnvParams:
+        """The params pytree, compiled into the batched step; replace it with :meth:`set_params`."""
+        return self._params
+
+    def set_params(self, params: EnvParams) -> None:
+        """Replace the params (shared, or with a leading ``num_envs`` axis); recompiles the step."""
+        self._params = params
+        self._batched = batched_functions(self.core, params, self.num_envs, self._mode)
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
         if seed is None:
@@ -241,46 +253,56 @@ class ExcavatorVectorEnv(VectorEnv):
         if len(seeds) != self.num_envs:
             raise ValueError(f"seed: {len(seeds)} seeds given for {self.num_envs} envs")
         chains = jax.vmap(jax.random.PRNGKey)(jnp.asarray(seeds, dtype=jnp.uint32))
-        obs, self._carry = self._batched.reset(chains, self.params)
+        obs, self._carry = self._batched.reset(chains)
         return np.asarray(obs), {}
 
     def step(self, actions):
         if self._carry is None:
             raise RuntimeError("step before reset: call reset() first")
         actions = check_actions(actions, self.action_space.shape, self.core.action_mode)
-        obs, self._carry, reward, terminated, truncated, info = self._batched.step(
-            self._carry, jnp.asarray(actions), self.params
-        )
-        obs, reward, terminated, truncated, info = jax.device_get(
-            (obs, reward, terminated, truncated, info)
-        )
-        info = {
-            key: {k: np.asarray(v) for k, v in value.items()}
-            if isinstance(value, dict)
-            else np.asarray(value)
-            for key, value in info.items()
-        }
-        return (
-            np.asarray(obs),
-            np.asarray(reward),
-            np.asarray(terminated),
-            np.asarray(truncated),
-            info,
-        )
+        self._carry, packed = self._batched.step(self._carry, jnp.asarray(actions))
+        return self._batched.layout.unpack(np.asarray(packed))
+
+
+class HostLayout(NamedTuple):
+    """How :func:`batched_functions`' step packs its outputs into one array for the host."""
+
+    treedef: Any  # of (obs, reward, terminated, truncated, info)
+    shapes: tuple[tuple[int, ...], ...]  # each leaf's per-env shape
+    dtypes: tuple[np.dtype, ...]
+
+    def unpack(self, packed: np.ndarray) -> tuple:
+        """``(obs, reward, terminated, truncated, info)`` as writable numpy arrays."""
+        widths = [int(np.prod(shape)) for shape in self.shapes]
+        columns = np.split(packed, np.cumsum(widths)[:-1], axis=1)
+        leaves = [
+            column.reshape((packed.shape[0], *shape)).astype(dtype)
+            for column, shape, dtype in zip(columns, self.shapes, self.dtypes, strict=True)
+        ]
+        return jax.tree.unflatten(self.treedef, leaves)
 
 
 class Batched(NamedTuple):
-    """The jitted batched reset and step of a vector env (shared by the SB3 shell)."""
+    """The jitted batched reset and step of a vector env (shared by the SB3 shell).
+
+    ``step(carry, actions) -> (carry, packed)``: ``packed`` (num_envs, width) holds every output
+    the host reads, so that one transfer brings them (39 arrays took 0.75 ms a step at 1,024
+    envs, a tenth of the step); ``layout.unpack`` splits it.
+    """
 
     reset: Callable
     step: Callable
+    layout: HostLayout
 
 
 def batched_functions(core: Excavator, params: EnvParams, num_envs: int, mode: AutoresetMode):
-    """Jitted ``reset(chains, params)`` and ``step(carry, actions, params)`` over ``num_envs``.
+    """Jitted ``reset(chains)`` and ``step(carry, actions)`` over ``num_envs``, ``params`` bound.
 
     The carry holds each env's key chain, state and whether its last step ended an episode.
-    ``params`` with a leading ``num_envs`` axis on every leaf is per env, otherwise shared.
+    ``params`` with a leading ``num_envs`` axis on every leaf is per env, otherwise shared. They
+    are compiled in as constants: passed on every call, their 166 leaves cost a tenth of a
+    batched step at 1,024 envs in dispatch and in work XLA can no longer fold
+    (benchmarks/throughput.py).
     """
     leaves = jax.tree.leaves(params)
     per_env = all(np.ndim(x) >= 1 and np.shape(x)[0] == num_envs for x in leaves) and num_envs > 1
@@ -301,6 +323,18 @@ def batched_functions(core: Excavator, params: EnvParams, num_envs: int, mode: A
 
     batched_step = jax.vmap(step_one, in_axes=(0, 0, p_axis))
     batched_fresh = jax.vmap(fresh_one, in_axes=(0, p_axis))
+    slots = max(1, num_envs // RESET_SLOT_SHARE)
+
+    def with_resets(envs, chain, obs, stepped):
+        """Fresh episodes for the envs ``envs`` (indices; ``num_envs`` marks an unused one)."""
+        safe = jnp.minimum(envs, num_envs - 1)
+        picked = params if p_axis is None else jax.tree.map(lambda x: jnp.asarray(x)[safe], params)
+        chain_next, new_obs, fresh = batched_fresh(chain[safe], picked)
+
+        def put(full, part):
+            return full.at[envs].set(part, mode="drop")
+
+        return put(chain, chain_next), put(obs, new_obs), jax.tree.map(put, stepped, fresh)
 
     def step(carry, actions, params):
         chain, state, ended = carry
@@ -312,17 +346,19 @@ def batched_functions(core: Excavator, params: EnvParams, num_envs: int, mode: A
         def select(a, b):
             return jnp.where(jnp.reshape(pick, pick.shape + (1,) * (a.ndim - 1)), a, b)
 
-        def with_resets(_):
-            chain_next, new_obs, fresh = batched_fresh(chain, params)
-            return (
-                select(chain_next, chain),
-                select(new_obs, obs),
-                jax.tree.map(select, fresh, stepped),
-            )
-
-        # a reset costs about a step: compute it only in the steps where some env needs one
-        chain, out_obs, state = jax.lax.cond(
-            jnp.any(pick), with_resets, lambda _: (chain, obs, stepped), None
+        # a reset costs about a third of a step: compute it only for the envs that need one, in
+        # `slots` slots, or for every env in the rare steps where more need one
+        count = jnp.sum(pick)
+        few = jnp.nonzero(pick, size=slots, fill_value=num_envs)[0]
+        every = jnp.where(pick, jnp.arange(num_envs), num_envs)
+        branch = jnp.where(count == 0, 0, jnp.where(count <= slots, 1, 2))
+        chain, out_obs, state = jax.lax.switch(
+            branch,
+            [
+                lambda: (chain, obs, stepped),
+                lambda: with_resets(few, chain, obs, stepped),
+                lambda: with_resets(every, chain, obs, stepped),
+            ],
         )
         if mode == AutoresetMode.NEXT_STEP:
             # the resetting envs ignore their action: no reward, no flags, an empty step's info
@@ -333,6 +369,23 @@ def batched_functions(core: Excavator, params: EnvParams, num_envs: int, mode: A
         info = {**info, "final_obs": obs, "_final_obs": done}
         return out_obs, (chain, state, jnp.zeros_like(done)), reward, terminated, truncated, info
 
-    reset = jax.jit(jax.vmap(reset_one, in_axes=(0, p_axis)))
-    step = jax.jit(step)
-    return Batched(reset, step)
+    def host_step(carry, actions):
+        obs, carry, *outputs = step(carry, actions, params)
+        leaves = jax.tree.leaves((obs, *outputs))
+        wide = jnp.result_type(*[leaf for leaf in leaves if leaf.dtype != jnp.bool_])
+        packed = [jnp.reshape(leaf, (num_envs, -1)).astype(wide) for leaf in leaves]
+        return carry, jnp.concatenate(packed, axis=1)
+
+    batched_reset = jax.vmap(reset_one, in_axes=(0, p_axis))
+    reset = jax.jit(lambda chains: batched_reset(chains, params))
+    chains = jax.ShapeDtypeStruct((num_envs, 2), jnp.uint32)
+    carry = jax.eval_shape(reset, chains)[1]
+    actions = jax.ShapeDtypeStruct((num_envs, core.action_size), jnp.float32)
+    obs, _, *outputs = jax.eval_shape(lambda c, a: step(c, a, params), carry, actions)
+    leaves, treedef = jax.tree.flatten((obs, *outputs))
+    layout = HostLayout(
+        treedef,
+        tuple(leaf.shape[1:] for leaf in leaves),
+        tuple(np.dtype(leaf.dtype) for leaf in leaves),
+    )
+    return Batched(reset, jax.jit(host_step), layout)

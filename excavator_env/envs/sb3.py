@@ -39,7 +39,7 @@ class ExcavatorVecEnv(VecEnv):
             num_envs = len(env_fns)
         if not isinstance(env, ExcavatorEnv):
             raise ValueError(f"env: an ExcavatorEnv is needed, got {type(env).__name__}")
-        self.core, self.params = env.core, env.params
+        self.core, self.params = env.core, env.params  # compiled into the step: read only
         self.render_mode = None  # read by VecEnv.__init__ through get_attr
         super().__init__(num_envs or 1, env.observation_space, env.action_space)
         self._batched = batched_functions(
@@ -55,7 +55,7 @@ class ExcavatorVecEnv(VecEnv):
         seeds = [s if s is not None else int(np.random.default_rng().integers(2**31))
                  for s in self._seeds]  # fmt: skip
         chains = jax.vmap(jax.random.PRNGKey)(jnp.asarray(seeds, dtype=jnp.uint32))
-        obs, self._carry = self._batched.reset(chains, self.params)
+        obs, self._carry = self._batched.reset(chains)
         self._reset_seeds()
         self._returns[:] = 0.0
         self._lengths[:] = 0
@@ -69,20 +69,16 @@ class ExcavatorVecEnv(VecEnv):
     def step_wait(self):
         if self._carry is None:
             raise RuntimeError("step before reset: call reset() first")
-        obs, self._carry, reward, terminated, truncated, info = self._batched.step(
-            self._carry, jnp.asarray(self._actions), self.params
-        )
-        obs, reward, terminated, truncated, final = jax.device_get(
-            (obs, reward, terminated, truncated, info["final_obs"])
-        )
-        reward = np.array(reward, dtype=np.float32)  # writable: SB3 bootstraps truncations in it
-        done = np.asarray(terminated) | np.asarray(truncated)
+        self._carry, packed = self._batched.step(self._carry, jnp.asarray(self._actions))
+        obs, reward, terminated, truncated, info = self._batched.layout.unpack(np.asarray(packed))
+        final = info["final_obs"]  # unpack copies: SB3 may write in obs and reward in place
+        done = terminated | truncated
         self._returns += reward
         self._lengths += 1
         infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
         for i in np.flatnonzero(done):
             infos[i] = {
-                "terminal_observation": np.asarray(final[i]),
+                "terminal_observation": final[i],
                 "TimeLimit.truncated": bool(truncated[i] and not terminated[i]),
                 "episode": {
                     "r": float(self._returns[i]),
@@ -91,7 +87,7 @@ class ExcavatorVecEnv(VecEnv):
                 },
             }
             self._returns[i], self._lengths[i] = 0.0, 0
-        return np.array(obs), reward, done, infos
+        return obs, reward, done, infos
 
     def close(self) -> None:
         self._carry = None

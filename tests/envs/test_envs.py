@@ -137,6 +137,34 @@ def test_autoreset_returns_the_right_final_observation(mode):
         assert not (terminated | truncated).any()
 
 
+def test_envs_reset_alone_or_together_run_the_episodes_of_single_envs():
+    """With 4 envs (1 reset slot) and per-env params, envs 0 and 1 start every episode at the
+    cycle's beginning and end together; envs 2 and 3 start at random offsets and end alone. Each
+    env runs the episodes of a single env that resets itself (no seed) when one ends."""
+    n_envs, steps = 4, 60
+    base = _short(ExcavatorEnv().params, 2 * SHORT)
+    offsets = (0, 0, SHORT, SHORT)
+    per_env = [eqx.tree_at(lambda p: p.randomisation.start_offset, base, k) for k in offsets]
+    vec = ExcavatorVectorEnv(n_envs, params=jax.tree.map(lambda *x: np.stack(x), *per_env))
+    singles = [ExcavatorEnv() for _ in range(n_envs)]
+    actions = _random_actions(np.random.default_rng(3), vec.action_space.shape, steps)
+    obs, _ = vec.reset(seed=21)
+    looped = []
+    for i, env in enumerate(singles):
+        env.set_params(per_env[i])
+        looped.append(env.reset(seed=21 + i)[0])
+    np.testing.assert_allclose(obs, np.stack(looped), atol=FLOAT32_ATOL)
+    ended, resets_per_step = np.zeros(n_envs, bool), []
+    for a in actions:
+        obs, _, terminated, truncated, _ = vec.step(a)
+        resets_per_step.append(int(ended.sum()))
+        for i, env in enumerate(singles):
+            looped[i] = env.reset()[0] if ended[i] else env.step(a[i])[0]
+        np.testing.assert_allclose(obs, np.stack(looped), atol=FLOAT32_ATOL)
+        ended = terminated | truncated
+    assert 1 in resets_per_step and max(resets_per_step) >= 2, resets_per_step
+
+
 def test_nan_or_inf_actions_name_the_entry():
     from excavator_env.envs.sb3 import ExcavatorVecEnv
 
