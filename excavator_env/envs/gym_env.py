@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
+from functools import partial
 from typing import Any, ClassVar, NamedTuple
 
 import gymnasium as gym
@@ -10,6 +12,7 @@ import jax
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
+from jax import Array
 from jax import numpy as jnp
 
 from excavator_env.envs.core import OBS_BOUND, OBS_SIZE, EnvParams, Excavator, default_params
@@ -42,15 +45,72 @@ def check_actions(actions: Any, shape: tuple[int, ...], mode: str) -> np.ndarray
     return array
 
 
-def _floats(info: dict[str, Any]) -> dict[str, Any]:
-    """One env's ``info`` as host Python floats."""
-    return jax.tree.map(float, jax.device_get(info))
+class HostLayout(NamedTuple):
+    """How a vector env's compiled step packs the outputs the host reads into one array
+    (:func:`pack`): one transfer brings them all, where 39 took 0.75 ms a step at 1,024 envs,
+    a tenth of the step."""
+
+    treedef: Any
+    shapes: tuple[tuple[int, ...], ...]  # each leaf's shape after the batch axes
+    dtypes: tuple[np.dtype, ...]
+
+    @classmethod
+    def of(cls, outputs: Any) -> HostLayout:
+        """The layout of batched ``outputs`` (arrays or shape structs, the batch axis first)."""
+        leaves, treedef = jax.tree.flatten(outputs)
+        shapes = tuple(leaf.shape[1:] for leaf in leaves)
+        return cls(treedef, shapes, tuple(np.dtype(leaf.dtype) for leaf in leaves))
+
+    def unpack(self, packed: np.ndarray) -> Any:
+        """The outputs as writable numpy arrays from ``packed`` (num_envs, width)."""
+        widths = [int(np.prod(shape)) for shape in self.shapes]
+        columns = np.split(packed, np.cumsum(widths)[:-1], axis=-1)
+        leaves = [
+            column.reshape((packed.shape[0], *shape)).astype(dtype)
+            for column, shape, dtype in zip(columns, self.shapes, self.dtypes, strict=True)
+        ]
+        return jax.tree.unflatten(self.treedef, leaves)
 
 
-# one compiled reset and step per configuration, shared by every env of that configuration
-# (the configuration is a frozen dataclass, hashed by value)
-_reset = jax.jit(core_reset, static_argnums=0)
-_step = jax.jit(core_step, static_argnums=0)
+def pack(outputs: Any, batch_ndim: int) -> Array:
+    """Every leaf of ``outputs`` flattened after its ``batch_ndim`` batch axes and concatenated
+    in the widest float type (booleans as 0 and 1, exactly)."""
+    leaves = jax.tree.leaves(outputs)
+    wide = jnp.result_type(*[leaf for leaf in leaves if leaf.dtype != jnp.bool_])
+    flat = [jnp.reshape(leaf, (*leaf.shape[:batch_ndim], -1)).astype(wide) for leaf in leaves]
+    return jnp.concatenate(flat, axis=-1)
+
+
+class SingleFunctions(NamedTuple):
+    """One configuration's compiled ``reset(key, params)`` and ``step(state, action, params) ->
+    (state, packed)``: ``packed`` holds the observation, then ``(reward, terminated, truncated,
+    info)``, every one a scalar, laid out as ``scalars`` says."""
+
+    reset: Callable
+    step: Callable
+    scalars: Any  # treedef of (reward, terminated, truncated, info)
+
+
+@functools.cache
+def single_functions(core: Excavator) -> SingleFunctions:
+    """Compiled once per configuration (a frozen dataclass, hashed by value) and shared by every
+    env of it. The configuration is bound, not a static argument: jit's static-argument path
+    cost 0.45 ms a call. Params stay arguments, so that ``set_params`` never recompiles."""
+
+    def step(state, action, params):
+        obs, state, *scalars = core_step(core, None, state, action, params)
+        scalars[-1] = scalars[-1]._asdict()
+        return state, pack((obs, *scalars), 0)
+
+    params = default_params(core)
+    state = jax.eval_shape(partial(core_reset, core), jax.random.PRNGKey(0), params)[1]
+    action = jax.ShapeDtypeStruct((core.action_size,), jnp.float32)
+    _, _, *scalars = jax.eval_shape(partial(core_step, core, None), state, action, params)
+    scalars[-1] = scalars[-1]._asdict()
+    leaves, treedef = jax.tree.flatten(scalars)
+    if any(leaf.shape for leaf in leaves):
+        raise ValueError("single_functions: every step output but the observation must be scalar")
+    return SingleFunctions(jax.jit(partial(core_reset, core)), jax.jit(step), treedef)
 
 
 def _spaces(core: Excavator) -> tuple[gym.spaces.Box, gym.spaces.Box]:
@@ -147,7 +207,7 @@ class ExcavatorEnv(gym.Env):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode: {render_mode!r}; supported: ['rgb_array']")
         self.core = Excavator.make(machine, circuit, cycle, action_mode, control_dt, sim_dt)
-        self.params = default_params(self.core, reward)
+        self.set_params(default_params(self.core, reward))
         self.observation_space, self.action_space = _spaces(self.core)
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "render_fps": round(1.0 / control_dt)}
@@ -155,8 +215,9 @@ class ExcavatorEnv(gym.Env):
         self._state = None
 
     def set_params(self, params: EnvParams) -> None:
-        """Replace the params pytree (domain randomisation, other reward weights)."""
-        self.params = params
+        """Replace the params pytree (domain randomisation, other reward weights). They are put
+        on the device once: Python-number leaves would be converted on every step."""
+        self.params = jax.device_put(params)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
@@ -164,21 +225,20 @@ class ExcavatorEnv(gym.Env):
             start = seed if seed is not None else int(self.np_random.integers(2**SEED_BITS))
             self._chain = jax.random.PRNGKey(start)
         self._chain, key = jax.random.split(self._chain)
-        obs, self._state = _reset(self.core, key, self.params)
+        obs, self._state = single_functions(self.core).reset(key, self.params)
         return np.asarray(obs), {}
 
     def step(self, action):
         if self._state is None:
             raise RuntimeError("step before reset: call reset() first")
         action = check_actions(action, self.action_space.shape, self.core.action_mode)
-        obs, self._state, reward, terminated, truncated, info = _step(
-            self.core, jax.random.PRNGKey(0), self._state, jnp.asarray(action), self.params
+        compiled = single_functions(self.core)
+        self._state, packed = compiled.step(self._state, jnp.asarray(action), self.params)
+        packed = np.asarray(packed)
+        reward, terminated, truncated, info = jax.tree.unflatten(
+            compiled.scalars, packed[OBS_SIZE:].tolist()
         )
-        obs, reward, terminated, truncated = jax.device_get((obs, reward, terminated, truncated))
-        return (
-            np.asarray(obs), float(reward), bool(terminated), bool(truncated),
-            _floats(info._asdict()),
-        )  # fmt: skip
+        return packed[:OBS_SIZE].astype(np.float32), reward, bool(terminated), bool(truncated), info
 
     def render(self):
         if self.render_mode != "rgb_array" or self._state is None:
@@ -264,30 +324,11 @@ class ExcavatorVectorEnv(VectorEnv):
         return self._batched.layout.unpack(np.asarray(packed))
 
 
-class HostLayout(NamedTuple):
-    """How :func:`batched_functions`' step packs its outputs into one array for the host."""
-
-    treedef: Any  # of (obs, reward, terminated, truncated, info)
-    shapes: tuple[tuple[int, ...], ...]  # each leaf's per-env shape
-    dtypes: tuple[np.dtype, ...]
-
-    def unpack(self, packed: np.ndarray) -> tuple:
-        """``(obs, reward, terminated, truncated, info)`` as writable numpy arrays."""
-        widths = [int(np.prod(shape)) for shape in self.shapes]
-        columns = np.split(packed, np.cumsum(widths)[:-1], axis=1)
-        leaves = [
-            column.reshape((packed.shape[0], *shape)).astype(dtype)
-            for column, shape, dtype in zip(columns, self.shapes, self.dtypes, strict=True)
-        ]
-        return jax.tree.unflatten(self.treedef, leaves)
-
-
 class Batched(NamedTuple):
     """The jitted batched reset and step of a vector env (shared by the SB3 shell).
 
     ``step(carry, actions) -> (carry, packed)``: ``packed`` (num_envs, width) holds every output
-    the host reads, so that one transfer brings them (39 arrays took 0.75 ms a step at 1,024
-    envs, a tenth of the step); ``layout.unpack`` splits it.
+    the host reads (:class:`HostLayout`); ``layout.unpack`` splits it.
     """
 
     reset: Callable
@@ -371,10 +412,7 @@ def batched_functions(core: Excavator, params: EnvParams, num_envs: int, mode: A
 
     def host_step(carry, actions):
         obs, carry, *outputs = step(carry, actions, params)
-        leaves = jax.tree.leaves((obs, *outputs))
-        wide = jnp.result_type(*[leaf for leaf in leaves if leaf.dtype != jnp.bool_])
-        packed = [jnp.reshape(leaf, (num_envs, -1)).astype(wide) for leaf in leaves]
-        return carry, jnp.concatenate(packed, axis=1)
+        return carry, pack((obs, *outputs), 1)
 
     batched_reset = jax.vmap(reset_one, in_axes=(0, p_axis))
     reset = jax.jit(lambda chains: batched_reset(chains, params))
@@ -382,10 +420,4 @@ def batched_functions(core: Excavator, params: EnvParams, num_envs: int, mode: A
     carry = jax.eval_shape(reset, chains)[1]
     actions = jax.ShapeDtypeStruct((num_envs, core.action_size), jnp.float32)
     obs, _, *outputs = jax.eval_shape(lambda c, a: step(c, a, params), carry, actions)
-    leaves, treedef = jax.tree.flatten((obs, *outputs))
-    layout = HostLayout(
-        treedef,
-        tuple(leaf.shape[1:] for leaf in leaves),
-        tuple(np.dtype(leaf.dtype) for leaf in leaves),
-    )
-    return Batched(reset, jax.jit(host_step), layout)
+    return Batched(reset, jax.jit(host_step), HostLayout.of((obs, *outputs)))

@@ -7,8 +7,9 @@ Lagrange's for rigid bodies: ``M(theta) theta'' + c(theta, omega) = Q_g + J_c^T 
 with the mass matrix and velocity terms from the point Jacobians of the serial chain: joint ``i``
 moves a point ``p`` of body ``k >= i`` at ``e_z x (p - pivot_i)`` per unit rate. They are written
 out as sums of 2-vector products, not differentiated (``jax.jacfwd``) or contracted (einsum): on
-XLA's CPU backend that form fuses into a few kernels, and it made the plant step about 40 %
-faster. tests/plant/test_linkage.py checks each term against automatic differentiation.
+XLA's CPU backend that form fuses into a few kernels, and it made the plant step 1.7 times as
+fast at 1,024 envs (benchmarks/plant_speed.py). tests/plant/test_linkage.py checks each term
+against automatic differentiation.
 """
 
 import jax
