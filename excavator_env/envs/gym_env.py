@@ -104,17 +104,19 @@ def single_functions(core: Excavator) -> SingleFunctions:
     env of it. The configuration is bound, not a static argument: jit's static-argument path
     cost 0.45 ms a call. Params stay arguments, so that ``set_params`` never recompiles."""
 
+    def host_outputs(outputs):
+        obs, _, reward, terminated, truncated, info = outputs
+        return obs, (reward, terminated, truncated, info._asdict())
+
     def step(state, action, params):
-        obs, state, *scalars = core_step(core, None, state, action, params)
-        scalars[-1] = scalars[-1]._asdict()
-        return state, pack((obs, *scalars), 0)
+        outputs = core_step(core, None, state, action, params)
+        return outputs[1], pack(host_outputs(outputs), 0)
 
     params = default_params(core)
     state = jax.eval_shape(partial(core_reset, core), jax.random.PRNGKey(0), params)[1]
     action = jax.ShapeDtypeStruct((core.action_size,), jnp.float32)
-    _, _, *scalars = jax.eval_shape(partial(core_step, core, None), state, action, params)
-    scalars[-1] = scalars[-1]._asdict()
-    leaves, treedef = jax.tree.flatten(scalars)
+    outputs = jax.eval_shape(partial(core_step, core, None), state, action, params)
+    leaves, treedef = jax.tree.flatten(host_outputs(outputs)[1])
     if any(leaf.shape for leaf in leaves):
         raise ValueError("single_functions: every step output but the observation must be scalar")
     return SingleFunctions(jax.jit(partial(core_reset, core)), jax.jit(step), treedef)
