@@ -358,14 +358,13 @@ def batched_functions(core: Excavator, params: EnvParams, num_envs: int, mode: A
     per_env = all(np.ndim(x) >= 1 and np.shape(x)[0] == num_envs for x in leaves) and num_envs > 1
     p_axis = 0 if per_env else None
 
-    def reset_one(chain, p):
-        chain, key = jax.random.split(chain)
-        obs, state = core.reset(key, p)
-        return obs, (chain, state, jnp.asarray(False))
-
     def fresh_one(chain, p):
         chain_next, key = jax.random.split(chain)
         return (chain_next, *core.reset(key, p))
+
+    def reset_one(chain, p):
+        chain, obs, state = fresh_one(chain, p)
+        return obs, (chain, state, jnp.asarray(False))
 
     def step_one(state, action, p):
         obs, state, reward, terminated, truncated, info = core.step(None, state, action, p)

@@ -50,7 +50,7 @@ def joint_positions(lk: LinkageParams, theta: Array) -> Array:
 
 def tip_velocity(lk: LinkageParams, theta: Array, omega: Array) -> Array:
     """[m/s] bucket tip velocity in the base frame, shape (2,)."""
-    arms = tip_position(lk, theta) - _pivots(lk, theta)
+    arms = _tip_lever_arms(lk, theta)
     return sum(omega[i] * _perp(arms[i]) for i in range(3))
 
 
@@ -144,6 +144,11 @@ def _lever_arms(lk: LinkageParams, theta: Array) -> tuple[Array, Array]:
     return com_positions(lk, theta)[:, None, :] - pivots[None, :, :], pivots
 
 
+def _tip_lever_arms(lk: LinkageParams, theta: Array) -> Array:
+    """[m] tip minus each pivot, shape (3, 2): every joint moves the tip (on the bucket)."""
+    return tip_position(lk, theta) - _pivots(lk, theta)
+
+
 def _body_masses(lk: LinkageParams) -> Array:
     return lk.mass.at[2].add(lk.payload_mass)
 
@@ -207,4 +212,4 @@ def kinetic_energy(lk: LinkageParams, theta: Array, omega: Array) -> Array:
 
 def tip_force_generalised(lk: LinkageParams, theta: Array) -> Array:
     """[N m] generalised force of the external tip force, ``J_tip^T F_tip``, shape (3,)."""
-    return _dot(_perp(tip_position(lk, theta) - _pivots(lk, theta)), lk.tip_force)
+    return _dot(_perp(_tip_lever_arms(lk, theta)), lk.tip_force)
