@@ -153,15 +153,21 @@ def run_simulation(config: RunConfig) -> Run:
 
 
 def tracking(run: Run) -> dict | None:
-    """RMS and max stroke error [m] over all actuators and per actuator, and the worst
-    actuator's RMS and max as shares of its stroke (DESIGN.md's bound: 0.03 and 0.10); None for
-    an open-loop cycle, which has no reference."""
+    """:func:`tracking_of` the run's strokes; None for an open-loop cycle, which has no
+    reference."""
     if run.x_ref is None:
         return None
-    err = run.series["x"] - run.x_ref
+    stroke = np.asarray(build_machine(run.config).linkage.cylinder_stroke)
+    return tracking_of(run.series["x"], run.x_ref, stroke)
+
+
+def tracking_of(x: np.ndarray, x_ref: np.ndarray, stroke: np.ndarray) -> dict:
+    """RMS and max stroke error [m] over all actuators and per actuator, and the worst
+    actuator's RMS and max as shares of its stroke (DESIGN.md's bound: 0.03 and 0.10), from
+    strokes and references [m] (n_steps, 3) and the strokes' lengths [m] (3,)."""
+    err = x - x_ref
     per_max = np.abs(err).max(axis=0)
     per_rms = np.sqrt(np.mean(err**2, axis=0))
-    stroke = np.asarray(build_machine(run.config).linkage.cylinder_stroke)
     return {
         "rms_share_of_stroke": float(np.max(per_rms / stroke)),
         "max_share_of_stroke": float(np.max(per_max / stroke)),
@@ -207,11 +213,19 @@ def versions() -> dict[str, str]:
 
 def timeseries_rows(run: Run) -> tuple[list[str], np.ndarray]:
     """Columns and rows of ``timeseries.csv`` (DESIGN.md section 7), one row per control_dt."""
-    s, dt, n = run.series, run.config.integrator.control_dt, run.cycle.n_steps
+    return series_rows(run.series, run.config.integrator.control_dt, run.x_ref)
+
+
+def series_rows(
+    s: dict[str, np.ndarray], dt: float, x_ref: np.ndarray | None
+) -> tuple[list[str], np.ndarray]:
+    """:func:`timeseries_rows` of a timeseries ``s`` (leading axis: control steps) at ``dt`` [s]
+    with the reference strokes ``x_ref`` [m] (or None) of its steps."""
+    n = len(s["p_pump"])
     columns = {"t": (np.arange(n) + 1) * dt}
     for key in ("p_pump", "p_ls", "q_pump", "alpha"):
         columns[key] = s[key]
-    if isinstance(run.cycle, BenchCycle):
+    if "p_load" in s:  # a rig
         for i in range(s["p_load"].shape[1]):
             columns[f"p_load_s{i + 1}"] = s["p_load"][:, i]
             columns[f"q_s{i + 1}"] = s["q_sections"][:, i]
@@ -225,8 +239,8 @@ def timeseries_rows(run: Run) -> tuple[list[str], np.ndarray]:
             columns[f"p_{a}_b"] = s["p_b"][:, i]
             columns[f"q_{a}"] = s["q_a"][:, i]
             columns[f"spool_{a}"] = s["spool_cmd"][:, i]
-            if run.x_ref is not None:
-                columns[f"x_ref_{a}"] = run.x_ref[:, i]
+            if x_ref is not None:
+                columns[f"x_ref_{a}"] = x_ref[:, i]
     for key in LEDGER_KEYS:
         columns[f"power_{key}"] = s[f"energy_{key}"] / dt  # mean power over the interval
     names = list(columns)

@@ -31,7 +31,7 @@ from controllers import operator
 from excavator_env.circuits import get_circuit
 from excavator_env.cycles import CYCLE_KINDS, get_cycle
 from excavator_env.cycles.jcmas import inverse_kinematics
-from excavator_env.energy import LEDGER_KEYS, LOSS_KEYS, Ledger, ledger_add, ledger_init
+from excavator_env.energy import LEDGER_KEYS, Ledger, ledger_add, ledger_init
 from excavator_env.integrate import hold_substeps, n_substeps
 from excavator_env.params import MACHINES, get_machine
 from excavator_env.params.types import MachineParams
@@ -47,16 +47,30 @@ CIRCUIT_MODES = {
 PREVIEW = (5, 10, 25)  # [control steps] reference preview: 0.1, 0.2 and 0.5 s at 50 Hz
 TRACKING_BOUND = 0.03  # [-] DESIGN.md 5: RMS tracking bound, as a fraction of stroke
 LOST_TRACK = 0.25  # [-] error (fraction of stroke) at which an episode terminates: off the cycle
+ENERGY_KEYS = tuple(k for k in LEDGER_KEYS if k != "input")  # what input splits into
+STATE_KEYS = ("actuator_work", "fluid_stored")  # state functions: energy stored, not spent
+# [-] bound on one step's sum of |E_k| over ENERGY_KEYS, in energy scales: twice the largest
+# seen under random actions (3.7, jcb_micro open centre at its top drive speed, whose input is
+# 3 x the rated power: pump losses, speed above nominal; a lowered load's work counts twice, as
+# negative actuator work and as the losses it feeds). tests/envs/test_reward.py checks it.
+STEP_ENERGY_BOUND = 8.0
+TERMINAL_MARGIN = 1.0  # [-] a terminated episode returns at least this less than a completed one
 OBS_SIZE = 3 + 3 + 6 + 2 + 2 + 3 * (1 + len(PREVIEW)) + 3 + 1
 OBS_BOUND = 10.0  # [-] observations are clipped to +-this: finite bounds, far past physical values
 
 
 class RewardParams(eqx.Module):
-    """``r = -sum_k w_k E_k / energy_scale - tracking * mean_i (e_i / (0.03 stroke_i))^2``."""
+    """``r = -sum_k w_k E_k / energy_scale - tracking * mean_i (e_i / (0.03 stroke_i))^2``, minus
+    the terminal penalty on a terminating step (:func:`terminal_penalty`).
 
-    weights: Array  # [-] per ledger key, in LEDGER_KEYS order
+    ``k`` runs over :data:`ENERGY_KEYS`, the categories that ``input`` splits into: with every
+    weight 1 (the default) the energy part is minus the step's input energy.
+    """
+
+    weights: Array  # [-] per key of ENERGY_KEYS
     tracking: float  # [-] weight of the tracking penalty (1 at DESIGN.md's RMS bound)
     energy_scale: float  # [J] energy per step that counts as 1
+    step_cost_bound: float  # [-] bound on one non-terminating step's cost, -r (reward_params)
 
 
 class RandomisationParams(eqx.Module):
@@ -174,25 +188,42 @@ class Excavator:
 
 
 def reward_weights(config: dict[str, Any] | None = None) -> tuple[dict[str, float], float]:
-    """Weights per ledger key and the tracking weight from ``{"weights": {ledger_key: w},
-    "tracking": w}`` over the defaults (1 for every loss, 0 elsewhere; tracking 1); an unknown
-    key or a non-finite weight is an error that names it."""
+    """Weights per key of :data:`ENERGY_KEYS` and the tracking weight from ``{"weights":
+    {ledger_key: w}, "tracking": w}``.
+
+    ``weights.input`` (default 1) weighs every category that ``input`` splits into; a category
+    named as well takes its own weight instead. ``residual`` always takes the input's: energy the
+    ledger cannot place is charged as input. Every weight is finite and >= 0; ``actuator_work``
+    and ``fluid_stored`` (state functions) may not exceed the input's, or returning stored energy
+    would pay more than storing it cost; weights and tracking all 0 leave nothing to learn. Each
+    error names its key.
+    """
     config = dict(config or {})
     unknown = set(config) - {"weights", "tracking"}
     if unknown:
         raise ValueError(f"reward: unknown keys {sorted(unknown)}; known: ['tracking', 'weights']")
-    weights = {key: 1.0 if key in LOSS_KEYS else 0.0 for key in LEDGER_KEYS}
-    for key, value in dict(config.get("weights", {})).items():
-        if key not in weights or key == "residual":
+    given = dict(config.get("weights", {}))
+    for key, value in given.items():
+        if key not in LEDGER_KEYS or key == "residual":
             raise ValueError(
-                f"reward.weights.{key}: not a ledger key; known: {list(LEDGER_KEYS[:-1])}"
+                f"reward.weights.{key}: not a weighable ledger key; known: {list(LEDGER_KEYS[:-1])}"
             )
-        if not np.isfinite(value):
-            raise ValueError(f"reward.weights.{key}: must be finite, got {value}")
-        weights[key] = float(value)
+        if not (np.isfinite(value) and value >= 0.0):
+            raise ValueError(f"reward.weights.{key}: must be finite and >= 0, got {value}")
+    w_input = float(given.get("input", 1.0))
+    weights = {key: float(given.get(key, w_input)) for key in ENERGY_KEYS}
+    weights["residual"] = w_input
+    for key in STATE_KEYS:
+        if weights[key] > w_input:
+            raise ValueError(
+                f"reward.weights.{key}: {weights[key]} exceeds the input's weight {w_input}; a "
+                "state function may weigh at most as much as the input"
+            )
     tracking = float(config.get("tracking", 1.0))
     if not (np.isfinite(tracking) and tracking >= 0.0):
         raise ValueError(f"reward.tracking: must be finite and >= 0, got {tracking}")
+    if tracking == 0.0 and not any(weights.values()):
+        raise ValueError("reward: every weight and tracking are 0; the reward would be constant")
     return weights, tracking
 
 
@@ -201,26 +232,46 @@ def reward_params(
 ) -> RewardParams:
     """Reward weights from ``config`` (:func:`reward_weights`). The energy scale is the
     machine's rated hydraulic power (pump flow at the highest pressure setting) over one control
-    step."""
+    step; the step-cost bound is the largest weight times :data:`STEP_ENERGY_BOUND` plus the
+    tracking term at the termination error, :data:`LOST_TRACK`, on every actuator."""
     weights, tracking = reward_weights(config)
     power = _rated_flow(machine) * _pressure_scale(machine)  # [W]
+    off_track = tracking * (LOST_TRACK / TRACKING_BOUND) ** 2  # every actuator at LOST_TRACK
+    bound = max(weights.values()) * STEP_ENERGY_BOUND + off_track
     return RewardParams(
-        weights=jnp.array([weights[k] for k in LEDGER_KEYS]),
+        weights=jnp.array([weights[k] for k in ENERGY_KEYS]),
         tracking=tracking,
         energy_scale=float(power * control_dt),
+        step_cost_bound=float(bound),
     )
 
 
+def terminal_penalty(reward: RewardParams, steps_left: Array) -> Array:
+    """[-] what terminating costs with ``steps_left`` control steps of the cycle still to run
+    (the terminating one included): one bound more than those steps could cost, so that no
+    return of the terminating step itself can make up for it, plus a margin. Any episode that
+    completes the cycle from the same state returns more."""
+    return (steps_left + 1) * reward.step_cost_bound + TERMINAL_MARGIN
+
+
 def reward_terms(
-    reward: RewardParams, energies: dict[str, Array], error: Array
+    reward: RewardParams,
+    energies: dict[str, Array],
+    error: Array,
+    terminated: Array | None = None,
+    steps_left: Array | None = None,
 ) -> dict[str, Array]:
-    """The reward's terms (they sum to it) from a step's energies [J] per ledger key and the
-    stroke errors as fractions of stroke, shape (..., 3); leading axes batch (e.g. time)."""
+    """The reward's terms (they sum to it) from a step's energies [J] per ledger key, the stroke
+    errors as fractions of stroke, shape (..., 3), and, for a step that may terminate, whether it
+    did and the cycle's steps left from it; leading axes batch (e.g. time)."""
     terms = {
         f"energy_{k}": -reward.weights[i] * energies[k] / reward.energy_scale
-        for i, k in enumerate(LEDGER_KEYS)
+        for i, k in enumerate(ENERGY_KEYS)
     }
     terms["tracking"] = -reward.tracking * jnp.mean((error / TRACKING_BOUND) ** 2, axis=-1)
+    if terminated is not None:
+        penalty = terminal_penalty(reward, steps_left)
+        terms["terminal"] = -jnp.where(terminated, penalty, jnp.zeros_like(penalty))
     return terms
 
 
@@ -260,7 +311,7 @@ def default_params(env: Excavator, reward: dict[str, Any] | None = None) -> EnvP
     )
 
 
-def _episode_machine(params: EnvParams, state: EnvState) -> MachineParams:
+def episode_machine(params: EnvParams, state: EnvState) -> MachineParams:
     """The machine with this episode's payload and oil temperature."""
     return eqx.tree_at(
         lambda m: (m.linkage.payload_mass, m.fluid.temperature),
@@ -320,8 +371,11 @@ def reset(env: Excavator, key: Array, params: EnvParams) -> tuple[Array, EnvStat
         step=start.astype(jnp.int32), ledger=ledger_init(), payload=payload,
         temperature=jnp.asarray(temperature),
     )  # fmt: skip
-    episode_machine = _episode_machine(params, blank)
-    plant = env.circuit.initial_state(episode_machine, theta0)
+    machine_now = episode_machine(params, blank)
+    # strongly typed leaves: a weakly typed one (the speed, from a Python float) would change
+    # type after one step, and a jitted loop carrying the state would compile twice
+    plant = jax.tree.map(lambda x: jnp.asarray(x, jnp.result_type(x)),
+                         env.circuit.initial_state(machine_now, theta0))  # fmt: skip
     spool, op_state = _operator_suggestion(env, params, blank.operator, x0, blank.step)
     state = eqx.tree_at(
         lambda s: (s.plant, s.operator, s.operator_spool),
@@ -329,11 +383,11 @@ def reset(env: Excavator, key: Array, params: EnvParams) -> tuple[Array, EnvStat
         (plant, op_state, spool),
         is_leaf=lambda x: x is None,
     )
-    out = env.circuit.outputs(episode_machine, plant)
-    return _observation(params, episode_machine, state, out), state
+    out = env.circuit.outputs(machine_now, plant)
+    return _observation(params, machine_now, state, out), state
 
 
-def _command(env: Excavator, params: EnvParams, state: EnvState, action: Array):
+def command(env: Excavator, params: EnvParams, state: EnvState, action: Array):
     """Plant command from the action: spools from the action or the operator, pump entry mapped
     to displacement [0, 1] (EH) or drive speed [min, max] (open centre)."""
     action = jnp.clip(action, -1.0, 1.0)
@@ -361,10 +415,10 @@ def step(
 ) -> tuple[Array, EnvState, Array, Array, Array, StepInfo]:
     """See :meth:`Excavator.step`. ``key`` is unused: the plant is deterministic."""
     del key
-    machine = _episode_machine(params, state)
-    command = _command(env, params, state, action)
+    machine = episode_machine(params, state)
+    plant_command = command(env, params, state, action)
     plant, energies = hold_substeps(
-        env.circuit, machine, state.plant, command, env.sim_dt, env.n_sub
+        env.circuit, machine, state.plant, plant_command, env.sim_dt, env.n_sub
     )
     ledger = ledger_add(state.ledger, energies)
     out = env.circuit.outputs(machine, plant)
@@ -378,9 +432,10 @@ def step(
         state,
         (plant, op_state, spool, next_step, ledger),
     )
-    terms = reward_terms(params.reward, energies, error)
-    reward = sum(terms.values())
     terminated = jnp.any(jnp.abs(error) > LOST_TRACK)
+    steps_left = params.x_ref.shape[0] - next_step + 1  # this step's and those after it
+    terms = reward_terms(params.reward, energies, error, terminated, steps_left)
+    reward = sum(terms.values())
     truncated = next_step >= params.x_ref.shape[0]
     info = StepInfo(
         ledger_step=energies,

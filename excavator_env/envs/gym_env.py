@@ -18,14 +18,13 @@ from jax import numpy as jnp
 from excavator_env.envs.core import OBS_BOUND, OBS_SIZE, EnvParams, Excavator, default_params
 from excavator_env.envs.core import reset as core_reset
 from excavator_env.envs.core import step as core_step
+from excavator_env.envs.vector import autoreset_functions
 
 ACTION_NAMES = {
     "valves": ("boom", "arm", "bucket"),
     "pump": ("pump",),
     "pump_valves": ("pump", "boom", "arm", "bucket"),
 }
-RESET_SLOT_SHARE = 16  # a vector step resets up to num_envs / 16 envs alone (random actions at
-# 1,024 envs end 9 episodes a step on average, 34 at the 90th percentile), more all at once
 SEED_BITS = 31  # unseeded resets draw their JAX seed from the env's np_random in [0, 2^31)
 # Keys are raw uint32 pairs (jax.random.PRNGKey), so that a batched select can pick between them
 
@@ -346,9 +345,9 @@ class Batched(NamedTuple):
 
 
 def batched_functions(core: Excavator, params: EnvParams, num_envs: int, mode: AutoresetMode):
-    """Jitted ``reset(chains)`` and ``step(carry, actions)`` over ``num_envs``, ``params`` bound.
+    """Jitted ``reset(chains)`` and ``step(carry, actions)`` over ``num_envs``, ``params`` bound
+    (:func:`excavator_env.envs.vector.autoreset_functions` in the Gymnasium ``mode``).
 
-    The carry holds each env's key chain, state and whether its last step ended an episode.
     ``params`` with a leading ``num_envs`` axis on every leaf is per env, otherwise shared. They
     are compiled in as constants: passed on every call, their 166 leaves cost a tenth of a
     batched step at 1,024 envs in dispatch and in work XLA can no longer fold
@@ -356,76 +355,15 @@ def batched_functions(core: Excavator, params: EnvParams, num_envs: int, mode: A
     """
     leaves = jax.tree.leaves(params)
     per_env = all(np.ndim(x) >= 1 and np.shape(x)[0] == num_envs for x in leaves) and num_envs > 1
-    p_axis = 0 if per_env else None
-
-    def fresh_one(chain, p):
-        chain_next, key = jax.random.split(chain)
-        return (chain_next, *core.reset(key, p))
-
-    def reset_one(chain, p):
-        chain, obs, state = fresh_one(chain, p)
-        return obs, (chain, state, jnp.asarray(False))
-
-    def step_one(state, action, p):
-        obs, state, reward, terminated, truncated, info = core.step(None, state, action, p)
-        return obs, state, reward, terminated, truncated, info._asdict()
-
-    batched_step = jax.vmap(step_one, in_axes=(0, 0, p_axis))
-    batched_fresh = jax.vmap(fresh_one, in_axes=(0, p_axis))
-    slots = max(1, num_envs // RESET_SLOT_SHARE)
-
-    def with_resets(envs, chain, obs, stepped):
-        """Fresh episodes for the envs ``envs`` (indices; ``num_envs`` marks an unused one)."""
-        safe = jnp.minimum(envs, num_envs - 1)
-        picked = params if p_axis is None else jax.tree.map(lambda x: jnp.asarray(x)[safe], params)
-        chain_next, new_obs, fresh = batched_fresh(chain[safe], picked)
-
-        def put(full, part):
-            return full.at[envs].set(part, mode="drop")
-
-        return put(chain, chain_next), put(obs, new_obs), jax.tree.map(put, stepped, fresh)
-
-    def step(carry, actions, params):
-        chain, state, ended = carry
-        obs, stepped, reward, terminated, truncated, info = batched_step(state, actions, params)
-        done = terminated | truncated
-        # NEXT_STEP resets the envs whose last step ended an episode; SAME_STEP those ending now
-        pick = ended if mode == AutoresetMode.NEXT_STEP else done
-
-        def select(a, b):
-            return jnp.where(jnp.reshape(pick, pick.shape + (1,) * (a.ndim - 1)), a, b)
-
-        # a reset costs about a third of a step: compute it only for the envs that need one, in
-        # `slots` slots, or for every env in the rare steps where more need one
-        count = jnp.sum(pick)
-        few = jnp.nonzero(pick, size=slots, fill_value=num_envs)[0]
-        every = jnp.where(pick, jnp.arange(num_envs), num_envs)
-        branch = jnp.where(count == 0, 0, jnp.where(count <= slots, 1, 2))
-        chain, out_obs, state = jax.lax.switch(
-            branch,
-            [
-                lambda: (chain, obs, stepped),
-                lambda: with_resets(few, chain, obs, stepped),
-                lambda: with_resets(every, chain, obs, stepped),
-            ],
-        )
-        if mode == AutoresetMode.NEXT_STEP:
-            # the resetting envs ignore their action: no reward, no flags, an empty step's info
-            reward = jnp.where(pick, 0.0, reward)
-            terminated, truncated = terminated & ~pick, truncated & ~pick
-            info = jax.tree.map(lambda x: select(jnp.zeros_like(x), x), info)
-            return out_obs, (chain, state, done & ~pick), reward, terminated, truncated, info
-        info = {**info, "final_obs": obs, "_final_obs": done}
-        return out_obs, (chain, state, jnp.zeros_like(done)), reward, terminated, truncated, info
+    batched = autoreset_functions(core, num_envs, mode == AutoresetMode.SAME_STEP, per_env)
 
     def host_step(carry, actions):
-        obs, carry, *outputs = step(carry, actions, params)
+        obs, carry, *outputs = batched.step(carry, actions, params)
         return carry, pack((obs, *outputs), 1)
 
-    batched_reset = jax.vmap(reset_one, in_axes=(0, p_axis))
-    reset = jax.jit(lambda chains: batched_reset(chains, params))
+    reset = jax.jit(lambda chains: batched.reset(chains, params))
     chains = jax.ShapeDtypeStruct((num_envs, 2), jnp.uint32)
     carry = jax.eval_shape(reset, chains)[1]
     actions = jax.ShapeDtypeStruct((num_envs, core.action_size), jnp.float32)
-    obs, _, *outputs = jax.eval_shape(lambda c, a: step(c, a, params), carry, actions)
+    obs, _, *outputs = jax.eval_shape(lambda c, a: batched.step(c, a, params), carry, actions)
     return Batched(reset, jax.jit(host_step), HostLayout.of((obs, *outputs)))

@@ -197,7 +197,8 @@ def test_reward_terms_sum_to_the_reward_and_info_has_the_ledger():
         _, reward, _, _, info = env.step(env.action_space.sample())
         terms = info["reward_terms"]
         assert sum(terms.values()) == pytest.approx(reward, rel=REWARD_SUM_RTOL)
-        assert terms["energy_input"] < 0.0 and terms["energy_pav"] <= 0.0
+        assert terms["energy_valves"] <= 0.0 and terms["energy_pav"] <= 0.0
+        assert terms["terminal"] == 0.0 and "energy_input" not in terms  # input is split
         assert set(info) == {"ledger_step", "ledger", "reward_terms", "residual"}
     assert info["ledger"]["input"] > info["ledger_step"]["input"] > 0.0
     with pytest.raises(ValueError, match=r"reward\.weights\.nope"):
