@@ -9,6 +9,8 @@ from experiments.config import load_config
 
 DEFAULT_OUT = "runs/simulate"
 DEFAULT_BENCHMARK_OUT = "runs/benchmark"
+DEFAULT_TRAIN_OUT = "runs/train"
+DEFAULT_EVALUATE_OUT = "runs/evaluate"
 
 
 def _benchmark(args: argparse.Namespace) -> int:
@@ -62,6 +64,43 @@ def _simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _train(args: argparse.Namespace) -> int:
+    from experiments.train_config import TrainConfig
+
+    overrides = list(args.set or [])
+    if args.resume:
+        from experiments.train import load_run_config
+
+        base = load_run_config(args.resume).model_dump(mode="json")
+        config = load_config(None, overrides, TrainConfig, base=base)
+        out = args.resume
+    else:
+        if not args.config:
+            raise ValueError("--config: give a training config (experiments/configs/train/)")
+        config = load_config(args.config, overrides, TrainConfig)
+        out = args.out
+    from experiments.train import train
+
+    record = train(config, out, resume=bool(args.resume))
+    tr = record["tracking"]
+    print(f"{config.algorithm.name} on {config.env.machine} / {config.env.circuit} / "
+          f"{config.env.action_mode}: input {record['energy_J']['input']:.0f} J, return "
+          f"{record['episode_return']:.1f}, tracking RMS {100 * tr['rms_share_of_stroke']:.2f} % "
+          f"of stroke; results in {out}")  # fmt: skip
+    return 0
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    from experiments.evaluate import evaluate
+    from experiments.simulate import format_table
+
+    record = evaluate(args.checkpoint, args.out, args.machine, args.cycle)
+    print(f"{record['machine']} / {record['strategy']} / {record['cycle']}: return "
+          f"{record['episode_return']:.1f}, results in {args.out}")  # fmt: skip
+    print(format_table(record))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with its subcommands."""
     parser = argparse.ArgumentParser(prog="excavator-gym", description=__doc__)
@@ -84,6 +123,18 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a key")
     bench.add_argument("--out", default=DEFAULT_BENCHMARK_OUT, help="run directory")
     bench.set_defaults(func=_benchmark)
+    train = sub.add_parser("train", help="train a pump/valve policy from a config")
+    train.add_argument("--config", help="YAML training config (experiments/configs/train/)")
+    train.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a key")
+    train.add_argument("--out", default=DEFAULT_TRAIN_OUT, help="run directory")
+    train.add_argument("--resume", metavar="DIR", help="continue the run in DIR")
+    train.set_defaults(func=_train)
+    evaluate = sub.add_parser("evaluate", help="run a policy checkpoint over a tracking cycle")
+    evaluate.add_argument("checkpoint", help="a checkpoint directory (policy.safetensors + json)")
+    evaluate.add_argument("--machine", help="default: the checkpoint's")
+    evaluate.add_argument("--cycle", help="default: the checkpoint's")
+    evaluate.add_argument("--out", default=DEFAULT_EVALUATE_OUT, help="run directory")
+    evaluate.set_defaults(func=_evaluate)
     report = sub.add_parser("report", help="a static HTML page of a benchmark run directory")
     report.add_argument("run_dir", help="a directory written by `excavator-gym benchmark`")
     report.set_defaults(func=_report)

@@ -234,9 +234,15 @@ def set_dotted(tree: dict, dotted: str, value: Any) -> None:
     node[keys[-1]] = value
 
 
-def load_config(path: str | None, overrides: list[str], model: type[BaseModel] = RunConfig) -> Any:
-    """Read ``path`` (YAML, optional), apply ``key=value`` overrides, validate as ``model``."""
-    raw: dict = {}
+def load_config(
+    path: str | None,
+    overrides: list[str],
+    model: type[BaseModel] = RunConfig,
+    base: dict | None = None,
+) -> Any:
+    """Read ``path`` (YAML, optional; else ``base``), apply ``key=value`` overrides, validate
+    as ``model``."""
+    raw: dict = dict(base or {})
     if path:
         with open(path) as fh:
             raw = yaml.safe_load(fh) or {}

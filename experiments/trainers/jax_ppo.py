@@ -87,7 +87,7 @@ def make_agent(key: Array, obs_size: int, action_size: int, s: PPOSettings) -> A
     return ActorCritic(
         actor=_mlp(k_actor, [obs_size, *s.hidden, action_size], [*hidden, 0.01]),
         critic=_mlp(k_critic, [obs_size, *s.hidden, 1], [*hidden, 1.0]),
-        log_std=jnp.full(action_size, s.log_std_init),
+        log_std=jnp.full(action_size, s.log_std_init, jnp.float32),
         activation=s.activation,
     )
 
@@ -239,8 +239,8 @@ def make_trainer(
             return adv, adv
 
         keys = ("reward", "next_value", "terminated", "value", "done")
-        _, adv = jax.lax.scan(back, jnp.zeros_like(t["value"][0]),
-                              {k: t[k].astype(jnp.float32) for k in keys}, reverse=True)  # fmt: skip
+        inputs = {k: t[k].astype(jnp.float32) for k in keys}
+        _, adv = jax.lax.scan(back, jnp.zeros_like(t["value"][0]), inputs, reverse=True)
         return adv, adv + t["value"]
 
     def loss_fn(agent, mb):

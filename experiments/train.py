@@ -1,0 +1,210 @@
+"""``excavator-gym train``: a typed config in; a run directory out.
+
+``DIR/config.resolved.yaml``, ``DIR/manifest.json`` (versions, git commit, the config's
+SHA-256), TensorBoard events under ``DIR/tb/`` (losses, episode return, and each evaluation's
+input energy, shares and tracking), the checkpoint ``DIR/checkpoint/`` (:mod:`controllers.policy`)
+and ``DIR/eval.json``: the deterministic full-cycle episode of the final policy
+(:mod:`experiments.evaluate`). ``resume=True`` continues from the run's last saved state.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import subprocess
+import time
+from typing import Any
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import yaml
+from tqdm import tqdm
+
+from controllers import policy
+from excavator_env.energy import SHARE_KEYS
+from excavator_env.envs.core import EnvParams, Excavator, RandomisationParams, default_params
+from experiments.evaluate import episode_record, policy_episode
+from experiments.simulate import versions
+from experiments.train_config import TrainConfig
+
+CHECKPOINT_DIR = "checkpoint"
+TRAIN_STATE = "train_state.eqx"
+PROGRESS = "progress.json"
+MANIFEST_SCHEMA = "excavator-gym/train-manifest/v1"
+
+
+class TensorBoard:
+    """Scalars to TensorBoard event files with tensorboard's own writer (no torch, no TF)."""
+
+    def __init__(self, logdir: str) -> None:
+        from tensorboard.summary.writer.event_file_writer import EventFileWriter
+
+        self._writer = EventFileWriter(logdir)
+
+    def scalars(self, values: dict[str, float], step: int) -> None:
+        from tensorboard.compat.proto.event_pb2 import Event
+        from tensorboard.compat.proto.summary_pb2 import Summary
+
+        summary = Summary(value=[Summary.Value(tag=k, simple_value=float(v))
+                                 for k, v in values.items()])  # fmt: skip
+        self._writer.add_event(Event(wall_time=time.time(), step=int(step), summary=summary))
+        self._writer.flush()
+
+    def close(self) -> None:
+        self._writer.close()
+
+
+def env_and_params(config: TrainConfig) -> tuple[Excavator, EnvParams, EnvParams]:
+    """The env, its training params (the config's randomisation) and its evaluation params
+    (randomisation off: the cycle as designed, from step 0)."""
+    e = config.env
+    core = Excavator.make(e.machine, e.circuit, e.cycle, e.action_mode,
+                          e.integrator.control_dt, e.integrator.sim_dt)  # fmt: skip
+    evaluation = default_params(core, e.reward.model_dump())
+    training = eqx.tree_at(lambda p: p.randomisation, evaluation,
+                           RandomisationParams(**e.randomisation.model_dump()))  # fmt: skip
+    return core, training, evaluation
+
+
+def checkpoint_metadata(config: TrainConfig, core: Excavator, params: EnvParams, steps: int):
+    """What the checkpoint says of its env and training."""
+    return {
+        **policy.env_metadata(core, params.machine), "algorithm": config.algorithm.name,
+        "seed": config.train.seed, "trained_steps": int(steps),
+        "reward": config.env.reward.model_dump(),
+    }  # fmt: skip
+
+
+def evaluation_scalars(record: dict[str, Any]) -> dict[str, float]:
+    """An evaluation's TensorBoard scalars."""
+    values = {"eval/input_J": record["energy_J"]["input"], "eval/return": record["episode_return"],
+              "eval/terminated": float(record["terminated"]),
+              "eval/tracking_rms_share": record["tracking"]["rms_share_of_stroke"],
+              "eval/tracking_max_share": record["tracking"]["max_share_of_stroke"]}  # fmt: skip
+    values |= {f"eval/share_{k}": record["share_of_input"][k] for k in SHARE_KEYS}
+    return values
+
+
+def evaluate_checkpoint(
+    config: TrainConfig, directory: str, core: Excavator, params: EnvParams, sha: str
+) -> dict[str, Any]:
+    """The record of the checkpoint in ``directory`` as saved (read back, as ``evaluate`` reads
+    it): the same compiled episode, so ``evaluate`` reproduces it."""
+    controller, _ = policy.load(directory)
+    series = policy_episode(core, params, controller)
+    return episode_record(core, params, series, config.algorithm.name, config.train.seed, sha)
+
+
+def _git_commit() -> str | None:
+    try:
+        out = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
+                             cwd=os.path.dirname(__file__), check=True)  # fmt: skip
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    return out.stdout.strip() or None
+
+
+def _library_versions() -> dict[str, str]:
+    from importlib.metadata import PackageNotFoundError, version
+
+    found = {}
+    for name in ("equinox", "optax", "gymnasium", "stable-baselines3", "torch", "rl_zoo3"):
+        try:
+            found[name] = version(name)
+        except PackageNotFoundError:
+            continue
+    return found
+
+
+def prepare(config: TrainConfig, out_dir: str) -> str:
+    """Write ``config.resolved.yaml`` and ``manifest.json``; return the config's SHA-256."""
+    os.makedirs(out_dir, exist_ok=True)
+    text = yaml.safe_dump(config.model_dump(mode="json"), sort_keys=True)
+    with open(os.path.join(out_dir, "config.resolved.yaml"), "w") as fh:
+        fh.write(text)
+    sha = hashlib.sha256(text.encode()).hexdigest()
+    manifest = {"schema": MANIFEST_SCHEMA, "config_sha256": sha, "git_commit": _git_commit(),
+                "versions": {**versions(), **_library_versions()}}  # fmt: skip
+    with open(os.path.join(out_dir, "manifest.json"), "w") as fh:
+        json.dump(manifest, fh, indent=2)
+    return sha
+
+
+def load_run_config(out_dir: str) -> TrainConfig:
+    """The config of an earlier run directory (for ``--resume``)."""
+    path = os.path.join(out_dir, "config.resolved.yaml")
+    if not os.path.isfile(path):
+        raise ValueError(f"--resume {out_dir}: no config.resolved.yaml; not a training run")
+    with open(path) as fh:
+        return TrainConfig.model_validate(yaml.safe_load(fh))
+
+
+def train(config: TrainConfig, out_dir: str, resume: bool = False) -> dict[str, Any]:
+    """Train as configured into ``out_dir``; returns the ``eval.json`` record."""
+    sha = prepare(config, out_dir)
+    if config.algorithm.name == "jax_ppo":
+        record = _train_jax_ppo(config, out_dir, sha, resume)
+    else:
+        from experiments.trainers.sb3 import train_sb3
+
+        record = train_sb3(config, out_dir, sha, resume)
+    with open(os.path.join(out_dir, "eval.json"), "w") as fh:
+        json.dump(record, fh, indent=2)
+    return record
+
+
+def _train_jax_ppo(config: TrainConfig, out_dir: str, sha: str, resume: bool) -> dict[str, Any]:
+    from experiments.trainers.jax_ppo import PPOSettings, make_trainer, policy_params
+
+    core, training, evaluation = env_and_params(config)
+    hp = config.algorithm.model_dump(exclude={"name"})
+    settings = PPOSettings(num_envs=config.train.num_envs, **{**hp, "hidden": tuple(hp["hidden"])})
+    per_iteration = settings.steps_per_iteration
+    needed = math.ceil(config.train.total_steps / per_iteration)  # whole iterations, rounded up
+    iterations = max(1, min(round(config.train.eval_every / per_iteration), needed))
+    trainer = make_trainer(core, training, settings, 1, iterations)
+    state = trainer.init(jnp.asarray([config.train.seed], jnp.uint32))
+    done = 0  # iterations
+    if resume:
+        state = eqx.tree_deserialise_leaves(os.path.join(out_dir, TRAIN_STATE), state)
+        with open(os.path.join(out_dir, PROGRESS)) as fh:
+            done = json.load(fh)["iterations"]
+    board = TensorBoard(os.path.join(out_dir, "tb"))
+    # whole periods: the last may run past total_steps by less than one period
+    periods = math.ceil(max(needed - done, 0) / iterations)
+    bar = tqdm(total=(done + periods * iterations) * per_iteration, initial=done * per_iteration,
+               unit="step", unit_scale=True, desc="jax_ppo")  # fmt: skip
+    record = None
+    for _ in range(periods):
+        state, metrics = trainer.period(state)
+        metrics = jax.device_get(metrics)
+        for i in range(iterations):
+            step = (done + i + 1) * per_iteration
+            values = {f"train/{k}": float(np.asarray(v)[i, 0]) for k, v in metrics.items()
+                      if k != "episodes"}  # fmt: skip
+            if metrics["episodes"][i, 0] == 0:
+                del values["train/episode_return"]  # no episode ended in this iteration
+            board.scalars(values, step)
+        done += iterations
+        steps = done * per_iteration
+        agent = jax.tree.map(lambda x: x[0], state.agent)
+        stats = jax.tree.map(lambda x: x[0], state.stats)
+        directory = os.path.join(out_dir, CHECKPOINT_DIR)
+        policy.save(directory, policy_params(settings, agent, stats),
+                    checkpoint_metadata(config, core, evaluation, steps))  # fmt: skip
+        eqx.tree_serialise_leaves(os.path.join(out_dir, TRAIN_STATE), state)
+        with open(os.path.join(out_dir, PROGRESS), "w") as fh:
+            json.dump({"iterations": done, "steps": steps}, fh)
+        record = evaluate_checkpoint(config, directory, core, evaluation, sha)
+        board.scalars(evaluation_scalars(record), steps)
+        bar.update(iterations * per_iteration)
+    bar.close()
+    board.close()
+    if record is None:  # resumed a finished run: evaluate what it saved
+        record = evaluate_checkpoint(config, os.path.join(out_dir, CHECKPOINT_DIR), core,
+                                     evaluation, sha)  # fmt: skip
+    return record

@@ -1,0 +1,136 @@
+"""The typed, strict config of ``excavator-gym train`` (experiments/configs/train/*.yaml).
+
+Sections: ``env`` (machine, circuit, cycle, ``action_mode``, step sizes, reward,
+``randomisation`` with :class:`excavator_env.envs.core.RandomisationParams`' names),
+``algorithm`` (``name``: ``jax_ppo``, ``sb3_ppo`` or ``sb3_sac``, and its hyperparameters),
+``train`` (``total_steps``, ``seed``, ``num_envs``, ``eval_every``). Unknown keys, wrong types,
+unknown names, a mode the circuit does not take and non-positive counts are errors that name
+the key, raised before anything is written.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, Field, model_validator
+
+from experiments.config import STRICT, IntegratorSection, RewardSection
+
+
+class RandomisationSection(BaseModel):
+    """Per-episode randomness drawn from the reset key (all zero: the cycle as designed)."""
+
+    model_config = STRICT
+    start_offset: int = Field(0, ge=0)  # [control steps]
+    start_noise: float = Field(0.0, ge=0.0, le=0.1)  # [-] std, fraction of stroke
+    payload_max: float = Field(0.0, ge=0.0)  # [kg]
+    temperature_range: float = Field(0.0, ge=0.0, le=40.0)  # [K]
+
+
+class EnvSection(BaseModel):
+    """The environment trained on (``excavator_env.envs.core.Excavator.make``'s arguments)."""
+
+    model_config = STRICT
+    machine: str = "jcb_micro"
+    circuit: str = "open_centre"
+    cycle: str = "jcmas_digging"
+    action_mode: str = "pump"
+    integrator: IntegratorSection = IntegratorSection()
+    reward: RewardSection = RewardSection()
+    randomisation: RandomisationSection = RandomisationSection()
+
+    @model_validator(mode="after")
+    def _makes_an_env(self) -> EnvSection:
+        from excavator_env.envs.core import Excavator
+
+        Excavator.make(self.machine, self.circuit, self.cycle, self.action_mode,
+                       self.integrator.control_dt, self.integrator.sim_dt)  # fmt: skip
+        return self
+
+
+class JaxPPO(BaseModel):
+    """:class:`experiments.trainers.jax_ppo.PPOSettings` (less ``num_envs``, from ``train``)."""
+
+    model_config = STRICT
+    name: Literal["jax_ppo"]
+    n_steps: int = Field(32, gt=0)
+    n_epochs: int = Field(4, gt=0)
+    n_minibatches: int = Field(8, gt=0)
+    learning_rate: float = Field(3e-4, gt=0.0)
+    gamma: float = Field(0.99, gt=0.0, le=1.0)
+    gae_lambda: float = Field(0.95, ge=0.0, le=1.0)
+    clip_range: float = Field(0.2, gt=0.0)
+    ent_coef: float = Field(0.0, ge=0.0)
+    vf_coef: float = Field(0.5, ge=0.0)
+    max_grad_norm: float = Field(0.5, gt=0.0)
+    hidden: list[Annotated[int, Field(gt=0)]] = Field(default_factory=lambda: [64, 64])
+    activation: Literal["tanh", "relu"] = "tanh"
+    log_std_init: float = -0.5
+    reward_scale: float = Field(0.1, gt=0.0)
+
+
+class SB3PPO(BaseModel):
+    """stable-baselines3 PPO's arguments; observations and rewards through ``VecNormalize``."""
+
+    model_config = STRICT
+    name: Literal["sb3_ppo"]
+    n_steps: int = Field(32, gt=0)
+    batch_size: int = Field(4096, gt=0)
+    n_epochs: int = Field(4, gt=0)
+    learning_rate: float = Field(3e-4, gt=0.0)
+    gamma: float = Field(0.99, gt=0.0, le=1.0)
+    gae_lambda: float = Field(0.95, ge=0.0, le=1.0)
+    clip_range: float = Field(0.2, gt=0.0)
+    ent_coef: float = Field(0.0, ge=0.0)
+    vf_coef: float = Field(0.5, ge=0.0)
+    max_grad_norm: float = Field(0.5, gt=0.0)
+    hidden: list[Annotated[int, Field(gt=0)]] = Field(default_factory=lambda: [64, 64])
+    activation: Literal["tanh", "relu"] = "tanh"
+    log_std_init: float = -0.5
+
+
+class SB3SAC(BaseModel):
+    """stable-baselines3 SAC's arguments; observations and rewards through ``VecNormalize``."""
+
+    model_config = STRICT
+    name: Literal["sb3_sac"]
+    learning_rate: float = Field(3e-4, gt=0.0)
+    buffer_size: int = Field(300_000, gt=0)
+    learning_starts: int = Field(2_000, ge=0)
+    batch_size: int = Field(256, gt=0)
+    tau: float = Field(0.005, gt=0.0, le=1.0)
+    gamma: float = Field(0.99, gt=0.0, le=1.0)
+    train_freq: int = Field(1, gt=0)
+    gradient_steps: int = Field(1, gt=0)
+    hidden: list[Annotated[int, Field(gt=0)]] = Field(default_factory=lambda: [64, 64])
+    activation: Literal["tanh", "relu"] = "relu"
+
+
+class TrainSection(BaseModel):
+    """How long, from which seed, how many envs, and how often to evaluate [env steps]."""
+
+    model_config = STRICT
+    total_steps: int = Field(1_000_000, gt=0)
+    seed: int = Field(0, ge=0)
+    num_envs: int = Field(1024, gt=0)
+    eval_every: int = Field(262_144, gt=0)
+
+
+class TrainConfig(BaseModel):
+    """Everything that defines a training run."""
+
+    model_config = STRICT
+    env: EnvSection = EnvSection()
+    algorithm: Annotated[JaxPPO | SB3PPO | SB3SAC, Field(discriminator="name")] = JaxPPO(
+        name="jax_ppo"
+    )
+    train: TrainSection = TrainSection()
+
+    def env_kwargs(self) -> dict[str, Any]:
+        """The Gymnasium env's keyword arguments."""
+        e = self.env
+        return {
+            "machine": e.machine, "circuit": e.circuit, "cycle": e.cycle,
+            "action_mode": e.action_mode, "reward": e.reward.model_dump(),
+            "control_dt": e.integrator.control_dt, "sim_dt": e.integrator.sim_dt,
+        }  # fmt: skip
