@@ -1,0 +1,105 @@
+"""Env steps per second of training (collection plus updates) for jax_ppo and sb3_ppo at identical
+hyperparameters, and jax_ppo's seeds in one vmapped program.
+
+    python benchmarks/training.py --out benchmarks/training.json
+
+1,024 envs, 32 steps per env per update, 4 epochs, 8 minibatches, 64x64 tanh MLPs, on
+jcb_micro / open_centre / pump (the shipped training config's task), sim_dt 2 ms. Each figure is
+the median of REPEATS timed runs after a warm-up run that compiles (jax) or allocates (SB3).
+"""
+
+import argparse
+import json
+import platform
+import statistics
+import time
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from excavator_env.envs.core import Excavator
+from experiments.trainers.jax_ppo import PPOSettings, make_trainer
+
+SCHEMA = "excavator-gym/training/v1"
+REPEATS = 3
+ITERATIONS = 2  # PPO iterations per timed run
+TASK = {"machine": "jcb_micro", "circuit": "open_centre", "cycle": "jcmas_digging",
+        "action_mode": "pump"}  # fmt: skip
+HYPER = {"num_envs": 1024, "n_steps": 32, "n_epochs": 4, "n_minibatches": 8,
+         "hidden": [64, 64], "activation": "tanh"}  # fmt: skip
+
+
+def jax_ppo(n_seeds: int) -> tuple[float, float]:
+    """(env steps/s over all seeds, median wall s of one run) of jax_ppo."""
+    core = Excavator.make(**TASK)
+    settings = PPOSettings(**{**HYPER, "hidden": tuple(HYPER["hidden"])})
+    trainer = make_trainer(core, core.default_params, settings, n_seeds, ITERATIONS)
+    state = trainer.init(jnp.arange(n_seeds, dtype=jnp.uint32))
+    state, _ = trainer.period(state)  # compile
+    jax.block_until_ready(state)
+    walls = []
+    for _ in range(REPEATS):
+        start = time.perf_counter()
+        state, metrics = trainer.period(state)
+        jax.block_until_ready((state, metrics))
+        walls.append(time.perf_counter() - start)
+    wall = statistics.median(walls)
+    return n_seeds * ITERATIONS * settings.steps_per_iteration / wall, wall
+
+
+def sb3_ppo() -> tuple[float, float]:
+    """(env steps/s, median wall s of one run) of SB3's PPO on the batched ExcavatorVecEnv."""
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from excavator_env.envs.gym_env import ExcavatorEnv
+    from excavator_env.envs.sb3 import ExcavatorVecEnv
+
+    venv = VecNormalize(ExcavatorVecEnv(env=ExcavatorEnv(**TASK), num_envs=HYPER["num_envs"]))
+    steps = HYPER["num_envs"] * HYPER["n_steps"]
+    batch = steps // HYPER["n_minibatches"]
+    model = PPO("MlpPolicy", venv, n_steps=HYPER["n_steps"], batch_size=batch,
+                n_epochs=HYPER["n_epochs"], seed=0, device="cpu",
+                policy_kwargs={"net_arch": {"pi": HYPER["hidden"], "vf": HYPER["hidden"]},
+                               "activation_fn": torch.nn.Tanh})  # fmt: skip
+    model.learn(steps)  # warm-up
+    walls = []
+    for _ in range(REPEATS):
+        start = time.perf_counter()
+        model.learn(ITERATIONS * steps, reset_num_timesteps=False)
+        walls.append(time.perf_counter() - start)
+    wall = statistics.median(walls)
+    return ITERATIONS * steps / wall, wall
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", default="benchmarks/training.json")
+    args = parser.parse_args()
+    results = []
+    walls = {}
+    for name, seeds, run in (("jax_ppo", 1, lambda: jax_ppo(1)), ("jax_ppo", 4, lambda: jax_ppo(4)),
+                             ("sb3_ppo", 1, sb3_ppo)):  # fmt: skip
+        rate, wall = run()
+        walls[name, seeds] = wall
+        results.append({"algorithm": name, "num_envs": HYPER["num_envs"], "seeds": seeds,
+                        "env_steps_per_s": round(rate, 1), "wall_s_per_run": round(wall, 3),
+                        "steps_per_run": seeds * ITERATIONS * HYPER["num_envs"] * HYPER["n_steps"],
+                        "hyperparameters": HYPER})  # fmt: skip
+        print(f"{name} x {seeds} seed(s): {rate:,.0f} env steps/s ({wall:.2f} s a run)", flush=True)
+    report = {
+        "schema": SCHEMA, "sim_dt": 0.002, "control_dt": 0.02, "task": TASK, "results": results,
+        "four_seeds_over_one_wall": round(walls["jax_ppo", 4] / walls["jax_ppo", 1], 3),
+        "hardware": {"machine": platform.machine(), "processor": platform.processor(),
+                     "cpus": __import__("os").cpu_count(), "jax_backend": jax.default_backend()},
+        "versions": {"jax": jax.__version__, "numpy": np.__version__},
+    }  # fmt: skip
+    with open(args.out, "w") as fh:
+        json.dump(report, fh, indent=2)
+    print(f"4 seeds / 1 seed wall: {report['four_seeds_over_one_wall']}; written {args.out}")
+
+
+if __name__ == "__main__":
+    main()
