@@ -169,13 +169,18 @@ class ExcavatorEnv(gym.Env):
 
     ## Rewards
 
-    ``r = -sum_k w_k E_k / E_scale - w_tr mean_i (e_i / (0.03 stroke_i))^2``: ``E_k`` is the
-    step's energy in ledger category ``k`` [J] (DESIGN.md 4). By default ``w_k = 1`` for every
-    loss and 0 for input, actuator work and stored energy. ``E_scale`` is the machine's rated
+    ``r = -sum_k w_k E_k / E_scale - w_tr mean_i (e_i / (0.03 stroke_i))^2 - P``: ``E_k`` is
+    the step's energy in ledger category ``k`` [J] (DESIGN.md 4), over every category that the
+    input splits into (losses, actuator work, stored energy, residual). By default every
+    ``w_k = 1``: the energy part is minus the step's input energy, so energy parked in the front
+    or the oil, or left unattributed, is paid for too. ``E_scale`` is the machine's rated
     hydraulic power over one step. ``e_i`` is the stroke error after the step, and ``w_tr = 1``
-    costs as much as one scale of energy at DESIGN.md's 3 % RMS tracking bound. Every term is in
-    ``info["reward_terms"]`` and they sum to the reward. ``info`` also holds ``ledger_step``,
-    ``ledger`` (the episode's cumulative energies) and ``residual``.
+    costs as much as one scale of energy at DESIGN.md's 3 % RMS tracking bound. ``P`` is paid
+    on a terminating step only: the cycle's steps left, plus one, times a bound on one step's
+    cost, plus 1, so ending early never pays (docs/learning.md). Every term is in
+    ``info["reward_terms"]`` (``energy_<k>``, ``tracking``, ``terminal``) and they sum to the
+    reward. ``info`` also holds ``ledger_step``, ``ledger`` (the episode's cumulative energies)
+    and ``residual``.
 
     ## Starting state
 
