@@ -48,45 +48,37 @@ class EnvSection(BaseModel):
         return self
 
 
-class JaxPPO(BaseModel):
+class _PPO(BaseModel):
+    """The hyperparameters both PPOs share (SB3's names)."""
+
+    model_config = STRICT
+    n_steps: int = Field(32, gt=0)  # [control steps] per env per iteration
+    n_epochs: int = Field(4, gt=0)
+    learning_rate: float = Field(3e-4, gt=0.0)
+    gamma: float = Field(0.99, gt=0.0, le=1.0)
+    gae_lambda: float = Field(0.95, ge=0.0, le=1.0)
+    clip_range: float = Field(0.2, gt=0.0)
+    ent_coef: float = Field(0.0, ge=0.0)
+    vf_coef: float = Field(0.5, ge=0.0)
+    max_grad_norm: float = Field(0.5, gt=0.0)
+    hidden: list[Annotated[int, Field(gt=0)]] = Field(default_factory=lambda: [64, 64])
+    activation: Literal["tanh", "relu"] = "tanh"
+    log_std_init: float = -0.5
+
+
+class JaxPPO(_PPO):
     """:class:`experiments.trainers.jax_ppo.PPOSettings` (less ``num_envs``, from ``train``)."""
 
-    model_config = STRICT
     name: Literal["jax_ppo"]
-    n_steps: int = Field(32, gt=0)
-    n_epochs: int = Field(4, gt=0)
     n_minibatches: int = Field(8, gt=0)
-    learning_rate: float = Field(3e-4, gt=0.0)
-    gamma: float = Field(0.99, gt=0.0, le=1.0)
-    gae_lambda: float = Field(0.95, ge=0.0, le=1.0)
-    clip_range: float = Field(0.2, gt=0.0)
-    ent_coef: float = Field(0.0, ge=0.0)
-    vf_coef: float = Field(0.5, ge=0.0)
-    max_grad_norm: float = Field(0.5, gt=0.0)
-    hidden: list[Annotated[int, Field(gt=0)]] = Field(default_factory=lambda: [64, 64])
-    activation: Literal["tanh", "relu"] = "tanh"
-    log_std_init: float = -0.5
-    reward_scale: float = Field(0.1, gt=0.0)
+    reward_scale: float = Field(0.1, gt=0.0)  # [-] rewards times this for the value targets
 
 
-class SB3PPO(BaseModel):
+class SB3PPO(_PPO):
     """stable-baselines3 PPO's arguments; observations and rewards through ``VecNormalize``."""
 
-    model_config = STRICT
     name: Literal["sb3_ppo"]
-    n_steps: int = Field(32, gt=0)
     batch_size: int = Field(4096, gt=0)
-    n_epochs: int = Field(4, gt=0)
-    learning_rate: float = Field(3e-4, gt=0.0)
-    gamma: float = Field(0.99, gt=0.0, le=1.0)
-    gae_lambda: float = Field(0.95, ge=0.0, le=1.0)
-    clip_range: float = Field(0.2, gt=0.0)
-    ent_coef: float = Field(0.0, ge=0.0)
-    vf_coef: float = Field(0.5, ge=0.0)
-    max_grad_norm: float = Field(0.5, gt=0.0)
-    hidden: list[Annotated[int, Field(gt=0)]] = Field(default_factory=lambda: [64, 64])
-    activation: Literal["tanh", "relu"] = "tanh"
-    log_std_init: float = -0.5
 
 
 class SB3SAC(BaseModel):
