@@ -14,6 +14,6 @@ integrator:
   sim_dt: 0.002      # [s] plant step (converged: tests/test_excavator_circuits.py)
 operator: {}         # the machines' default gains
 reward:              # the environment's reward, reported as each run's episode_return
-  weights: {}        # 1 per loss category
+  weights: {}        # 1 on every category the input splits into: minus the input
   tracking: 1.0
 seeds: [0]           # the baselines are deterministic; seeds matter for learned strategies
