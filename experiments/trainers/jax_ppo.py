@@ -31,6 +31,7 @@ from excavator_env.envs.vector import autoreset_functions
 LOG_2PI_E = math.log(2.0 * math.pi * math.e)
 ADV_EPSILON = 1e-8  # [-] added to the advantages' std when standardising a minibatch
 ADAM_EPSILON = 1e-5  # [-] as SB3's and CleanRL's PPO
+PRIOR_COUNT = 1e-4  # [-] weight of the normaliser's prior (mean 0, var 1), as SB3's RunningMeanStd
 
 
 @dataclass(frozen=True)
@@ -196,7 +197,7 @@ def make_trainer(
         chains = jax.vmap(lambda k: jax.random.split(k, n_envs))(split[:, 1]).reshape(n_all, 2)
         obs, env = envs.reset(chains, params)
         stats = ObsStats(jnp.zeros((n_seeds, OBS_SIZE)), jnp.ones((n_seeds, OBS_SIZE)),
-                         jnp.full((n_seeds,), 1e-4))  # fmt: skip
+                         jnp.full((n_seeds,), PRIOR_COUNT))  # fmt: skip
         stats = jax.vmap(_stats_update)(stats, per_seed(obs))
         return TrainState(
             agent=agent, opt_state=jax.vmap(optimiser.init)(agent), stats=stats, env=env,

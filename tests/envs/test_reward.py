@@ -29,6 +29,8 @@ N_RANDOM = 32  # random episodes per machine and circuit for the bound
 RANDOM_STEPS = 300  # [control steps] of each (6 s)
 HOLD = 10  # control steps a random action is held
 REWARD_SUM_RTOL = 1e-5  # float32 sum of ~12 terms against the reward
+REWARD_SUM_ATOL = 1e-6  # [-] near-zero rewards: float32 rounding of terms of O(1)
+INPUT_SPLIT_ATOL = 1e-3  # [J] float32 rounding of a step's ~40 J split into ten categories
 
 
 def _policies(env: Excavator, params) -> dict[str, tuple[float, float]]:
@@ -78,7 +80,7 @@ def returns(request):
         return series["return"], jnp.any(series["terminated"]), series["reward"], terms
 
     ret, term, reward, terms = jax.jit(jax.vmap(episode))(params, pump, gain)
-    np.testing.assert_allclose(terms, reward, rtol=REWARD_SUM_RTOL, atol=1e-6)
+    np.testing.assert_allclose(terms, reward, rtol=REWARD_SUM_RTOL, atol=REWARD_SUM_ATOL)
     table = {
         (p, TRACKING_WEIGHTS[w]): (float(r), bool(t))
         for (w, p), r, t in zip(grid, np.asarray(ret), np.asarray(term), strict=True)
@@ -153,7 +155,8 @@ def test_the_default_energy_part_is_the_input_split_by_category():
     terms, steps = series["reward_terms"], series["ledger_step"]
     energy = sum(terms[f"energy_{k}"] for k in ENERGY_KEYS)
     np.testing.assert_allclose(
-        -energy * params.reward.energy_scale, steps["input"], rtol=1e-5, atol=1e-3
+        -energy * params.reward.energy_scale, steps["input"], rtol=REWARD_SUM_RTOL,
+        atol=INPUT_SPLIT_ATOL,
     )
     assert float(jnp.sum(terms["energy_actuator_work"])) != 0.0  # lifting is charged
 
