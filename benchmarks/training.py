@@ -30,26 +30,40 @@ HYPER = {"num_envs": 1024, "n_steps": 32, "n_epochs": 4, "n_minibatches": 8,
          "hidden": [64, 64], "activation": "tanh"}  # fmt: skip
 
 
-def jax_ppo(n_seeds: int) -> tuple[float, float]:
-    """(env steps/s over all seeds, median wall s of one run) of jax_ppo."""
+def _timed(run) -> tuple[float, float]:
+    """(wall s, process CPU s / wall s) of one call: a CPU share near the core count means the
+    run already keeps every core busy, so more seeds can only add wall time."""
+    start, cpu = time.perf_counter(), time.process_time()
+    run()
+    wall = time.perf_counter() - start
+    return wall, (time.process_time() - cpu) / wall
+
+
+def jax_ppo(n_seeds: int) -> tuple[float, float, float]:
+    """(env steps/s over all seeds, median wall s of one run, median cores busy) of jax_ppo."""
     core = Excavator.make(**TASK)
     settings = PPOSettings(**{**HYPER, "hidden": tuple(HYPER["hidden"])})
     trainer = make_trainer(core, core.default_params, settings, n_seeds, ITERATIONS)
     state = trainer.init(jnp.arange(n_seeds, dtype=jnp.uint32))
     state, _ = trainer.period(state)  # compile
     jax.block_until_ready(state)
-    walls = []
-    for _ in range(REPEATS):
-        start = time.perf_counter()
-        state, metrics = trainer.period(state)
-        jax.block_until_ready((state, metrics))
-        walls.append(time.perf_counter() - start)
-    wall = statistics.median(walls)
-    return n_seeds * ITERATIONS * settings.steps_per_iteration / wall, wall
+    box = [state]
+
+    def run() -> None:
+        box[0], metrics = trainer.period(box[0])
+        jax.block_until_ready((box[0], metrics))
+
+    wall, cores = _medians([_timed(run) for _ in range(REPEATS)])
+    return n_seeds * ITERATIONS * settings.steps_per_iteration / wall, wall, cores
 
 
-def sb3_ppo() -> tuple[float, float]:
-    """(env steps/s, median wall s of one run) of SB3's PPO on the batched ExcavatorVecEnv."""
+def _medians(runs: list[tuple[float, float]]) -> tuple[float, float]:
+    return statistics.median(r[0] for r in runs), statistics.median(r[1] for r in runs)
+
+
+def sb3_ppo() -> tuple[float, float, float]:
+    """(env steps/s, median wall s of one run, median cores busy) of SB3's PPO on the batched
+    ExcavatorVecEnv."""
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecNormalize
@@ -65,13 +79,13 @@ def sb3_ppo() -> tuple[float, float]:
                 policy_kwargs={"net_arch": {"pi": HYPER["hidden"], "vf": HYPER["hidden"]},
                                "activation_fn": torch.nn.Tanh})  # fmt: skip
     model.learn(steps)  # warm-up
-    walls = []
-    for _ in range(REPEATS):
-        start = time.perf_counter()
-        model.learn(ITERATIONS * steps, reset_num_timesteps=False)
-        walls.append(time.perf_counter() - start)
-    wall = statistics.median(walls)
-    return ITERATIONS * steps / wall, wall
+    wall, cores = _medians(
+        [
+            _timed(lambda: model.learn(ITERATIONS * steps, reset_num_timesteps=False))
+            for _ in range(REPEATS)
+        ]
+    )
+    return ITERATIONS * steps / wall, wall, cores
 
 
 def main() -> None:
@@ -82,13 +96,18 @@ def main() -> None:
     walls = {}
     for name, seeds, run in (("jax_ppo", 1, lambda: jax_ppo(1)), ("jax_ppo", 4, lambda: jax_ppo(4)),
                              ("sb3_ppo", 1, sb3_ppo)):  # fmt: skip
-        rate, wall = run()
+        rate, wall, cores = run()
         walls[name, seeds] = wall
         results.append({"algorithm": name, "num_envs": HYPER["num_envs"], "seeds": seeds,
                         "env_steps_per_s": round(rate, 1), "wall_s_per_run": round(wall, 3),
+                        "cores_busy": round(cores, 2),
                         "steps_per_run": seeds * ITERATIONS * HYPER["num_envs"] * HYPER["n_steps"],
                         "hyperparameters": HYPER})  # fmt: skip
-        print(f"{name} x {seeds} seed(s): {rate:,.0f} env steps/s ({wall:.2f} s a run)", flush=True)
+        print(
+            f"{name} x {seeds} seed(s): {rate:,.0f} env steps/s ({wall:.2f} s a run, "
+            f"{cores:.2f} cores busy)",
+            flush=True,
+        )
     report = {
         "schema": SCHEMA, "sim_dt": 0.002, "control_dt": 0.02, "task": TASK, "results": results,
         "four_seeds_over_one_wall": round(walls["jax_ppo", 4] / walls["jax_ppo", 1], 3),

@@ -38,7 +38,13 @@ def policy_episode(
 ) -> dict[str, np.ndarray]:
     """The recorded episode (host arrays) of ``controller`` from the cycle's start, cut after
     its last step (the cycle's end, or the terminating step)."""
-    series = jax.device_get(_episode(core, params, controller))
+    return host_series(_episode(core, params, controller))
+
+
+def host_series(episode: dict[str, Any]) -> dict[str, np.ndarray]:
+    """A :func:`~excavator_env.envs.episode.run_episode` record as host arrays, cut after its
+    last step, the ledger's steps as ``energy_<key>`` columns."""
+    series = jax.device_get(episode)
     n = int(np.sum(series["alive"]))
     flat = {k: np.asarray(v)[:n] for k, v in series.items()
             if k not in ("ledger_step", "reward_terms", "return")}  # fmt: skip
@@ -49,7 +55,11 @@ def policy_episode(
 
 
 def episode_record(
-    core: Excavator, params: EnvParams, series: dict[str, Any], strategy: str, seed: int,
+    core: Excavator,
+    params: EnvParams,
+    series: dict[str, Any],
+    strategy: str,
+    seed: int,
     config_sha256: str,
 ) -> dict[str, Any]:
     """The ``result/v1`` record of a policy episode, with ``episode_return``, ``steps`` and

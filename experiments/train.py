@@ -99,6 +99,22 @@ def evaluate_checkpoint(
     return episode_record(core, params, series, config.algorithm.name, config.train.seed, sha)
 
 
+def save_and_evaluate(
+    config: TrainConfig,
+    out_dir: str,
+    env: tuple[Excavator, EnvParams],
+    sha: str,
+    params: policy.PolicyParams,
+    steps: int,
+) -> dict[str, Any]:
+    """Save the policy as the run's checkpoint after ``steps`` env steps; return its evaluation
+    record (every trainer's per-period save and evaluation)."""
+    core, evaluation = env
+    directory = os.path.join(out_dir, CHECKPOINT_DIR)
+    policy.save(directory, params, checkpoint_metadata(config, core, evaluation, steps))
+    return evaluate_checkpoint(config, directory, core, evaluation, sha)
+
+
 def _git_commit() -> str | None:
     try:
         out = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
@@ -193,13 +209,11 @@ def _train_jax_ppo(config: TrainConfig, out_dir: str, sha: str, resume: bool) ->
         steps = done * per_iteration
         agent = jax.tree.map(lambda x: x[0], state.agent)
         stats = jax.tree.map(lambda x: x[0], state.stats)
-        directory = os.path.join(out_dir, CHECKPOINT_DIR)
-        policy.save(directory, policy_params(settings, agent, stats),
-                    checkpoint_metadata(config, core, evaluation, steps))  # fmt: skip
+        record = save_and_evaluate(config, out_dir, (core, evaluation), sha,
+                                   policy_params(settings, agent, stats), steps)  # fmt: skip
         eqx.tree_serialise_leaves(os.path.join(out_dir, TRAIN_STATE), state)
         with open(os.path.join(out_dir, PROGRESS), "w") as fh:
             json.dump({"iterations": done, "steps": steps}, fh)
-        record = evaluate_checkpoint(config, directory, core, evaluation, sha)
         board.scalars(evaluation_scalars(record), steps)
         bar.update(iterations * per_iteration)
     bar.close()

@@ -191,9 +191,10 @@ def make_trainer(
     def init(seeds: Array) -> TrainState:
         keys = jax.vmap(jax.random.PRNGKey)(seeds)
         split = jax.vmap(lambda k: jax.random.split(k, 3))(keys)
-        agent = eqx.filter_vmap(lambda k: make_agent(k, OBS_SIZE, core.action_size, s))(
-            split[:, 0]
-        )
+        # One agent per seed, stacked: a vmapped init runs batched QRs concurrently, which
+        # deadlocks jaxlib's CPU thread pool when it has as few threads as this 2-core machine.
+        agents = [make_agent(k, OBS_SIZE, core.action_size, s) for k in split[:, 0]]
+        agent = jax.tree.map(lambda *leaves: jnp.stack(leaves), *agents)
         chains = jax.vmap(lambda k: jax.random.split(k, n_envs))(split[:, 1]).reshape(n_all, 2)
         obs, env = envs.reset(chains, params)
         stats = ObsStats(jnp.zeros((n_seeds, OBS_SIZE)), jnp.ones((n_seeds, OBS_SIZE)),

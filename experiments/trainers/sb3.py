@@ -24,10 +24,10 @@ from excavator_env.envs.gym_env import ExcavatorEnv
 from excavator_env.envs.sb3 import ExcavatorVecEnv
 from experiments.train import (
     CHECKPOINT_DIR,
-    checkpoint_metadata,
     env_and_params,
     evaluate_checkpoint,
     evaluation_scalars,
+    save_and_evaluate,
 )
 from experiments.train_config import TrainConfig
 
@@ -84,13 +84,9 @@ class _Progress(BaseCallback):
 
     def checkpoint(self) -> None:
         normalize = self.model.get_vec_normalize_env()
-        directory = os.path.join(self.out_dir, CHECKPOINT_DIR)
         params = export_policy(self.model, normalize, self.config.algorithm.activation)
-        steps = self.model.num_timesteps
-        meta = checkpoint_metadata(self.config, self.core, self.evaluation, steps)
-        policy.save(directory, params, meta)
-        self.record = evaluate_checkpoint(self.config, directory, self.core, self.evaluation,
-                                          self.sha)  # fmt: skip
+        self.record = save_and_evaluate(self.config, self.out_dir, (self.core, self.evaluation),
+                                        self.sha, params, self.model.num_timesteps)  # fmt: skip
         for key, value in evaluation_scalars(self.record).items():
             self.model.logger.record(key, value)
         self.model.logger.dump(self.model.num_timesteps)
