@@ -9,6 +9,7 @@ statistics) and evaluated as JAX, as the benchmark runs it.
 
 from __future__ import annotations
 
+import math
 import os
 from typing import Any
 
@@ -71,8 +72,11 @@ class _Progress(BaseCallback):
         self.bar: tqdm | None = None
 
     def _on_training_start(self) -> None:
-        self.bar = tqdm(total=self.locals["total_timesteps"], initial=self.model.num_timesteps,
-                        unit="step", unit_scale=True, desc=self.config.algorithm.name)  # fmt: skip
+        # SB3 runs whole rollouts (PPO: n_steps x num_envs; SAC: one step of every env)
+        chunk = getattr(self.model, "n_steps", 1) * self.training_env.num_envs
+        total = math.ceil(self.locals["total_timesteps"] / chunk) * chunk
+        self.bar = tqdm(total=total, initial=self.model.num_timesteps, unit="step",
+                        unit_scale=True, desc=self.config.algorithm.name)  # fmt: skip
         self.next_eval = self.model.num_timesteps + self.config.train.eval_every
 
     def _on_step(self) -> bool:
