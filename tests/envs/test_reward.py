@@ -155,7 +155,9 @@ def test_the_default_energy_part_is_the_input_split_by_category():
     terms, steps = series["reward_terms"], series["ledger_step"]
     energy = sum(terms[f"energy_{k}"] for k in ENERGY_KEYS)
     np.testing.assert_allclose(
-        -energy * params.reward.energy_scale, steps["input"], rtol=REWARD_SUM_RTOL,
+        -energy * params.reward.energy_scale,
+        steps["input"],
+        rtol=REWARD_SUM_RTOL,
         atol=INPUT_SPLIT_ATOL,
     )
     assert float(jnp.sum(terms["energy_actuator_work"])) != 0.0  # lifting is charged
