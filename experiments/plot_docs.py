@@ -1,0 +1,86 @@
+"""Regenerate every figure in README.md and docs/ with the project's own commands, after a
+plant change.
+
+    python experiments/plot_docs.py --out docs/figures [--skip-training]
+
+Each figure comes from the command its doc names:
+
+- ``benchmark_loss_breakdown.png`` (README): ``excavator-gym benchmark`` (its
+  ``loss_breakdown.png``); the benchmark's table is printed for README.md;
+- ``jcmas_<cycle>_strokes.png`` (docs/cycles.md): ``excavator-gym simulate --machine jcb_micro
+  --circuit open_centre --cycle <cycle>`` (its ``strokes.png``);
+- ``casoli_table3_<circuit>_strokes.png`` and ``_power.png`` (docs/cycles.md): the same on
+  ``casoli_9t`` and ``casoli_table3`` (``strokes.png``, ``power_distribution.png``);
+- ``bench_*.png`` (docs/load_sensing.md): ``experiments/plot_bench.py``;
+- ``jax_ppo_learning_curve.png`` (docs/learning.md): ``excavator-gym train`` on the shipped
+  ``jax_ppo`` config, then ``experiments/plot_training.py`` (about 3 minutes on 2 cores; left out
+  with ``--skip-training``).
+
+Runs go to ``--runs`` (default ``runs/docs``); only the figures are copied to ``--out``.
+"""
+
+import argparse
+import os
+import shutil
+import subprocess
+import sys
+
+from experiments.cli import main as cli
+
+SIMULATIONS = {
+    # doc figure: (machine, circuit, cycle, the run's file)
+    "jcmas_digging_strokes.png": ("jcb_micro", "open_centre", "jcmas_digging", "strokes.png"),
+    "jcmas_levelling_strokes.png": ("jcb_micro", "open_centre", "jcmas_levelling", "strokes.png"),
+    **{
+        f"casoli_table3_{c}_strokes.png": ("casoli_9t", c, "casoli_table3", "strokes.png")
+        for c in ("open_centre", "load_sensing", "electro_hydraulic")
+    },
+    "casoli_table3_load_sensing_power.png": (
+        "casoli_9t", "load_sensing", "casoli_table3", "power_distribution.png",
+    ),
+}  # fmt: skip
+TRAIN_CONFIG = "experiments/configs/train/jax_ppo_pump.yaml"
+
+
+def _run(args: list[str]) -> None:
+    """A CLI command, failing loudly."""
+    if cli(args) != 0:
+        raise SystemExit(f"failed: excavator-gym {' '.join(args)}")
+
+
+def _script(path: str, *args: str) -> None:
+    subprocess.run([sys.executable, path, *args], check=True)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", default="docs/figures")
+    parser.add_argument("--runs", default="runs/docs")
+    parser.add_argument("--skip-training", action="store_true")
+    args = parser.parse_args()
+    os.makedirs(args.out, exist_ok=True)
+
+    bench_dir = os.path.join(args.runs, "benchmark")
+    _run(["benchmark", "--out", bench_dir])
+    shutil.copy(os.path.join(bench_dir, "loss_breakdown.png"),
+                os.path.join(args.out, "benchmark_loss_breakdown.png"))  # fmt: skip
+
+    for figure, (machine, circuit, cycle, produced) in SIMULATIONS.items():
+        run_dir = os.path.join(args.runs, f"{machine}_{circuit}_{cycle}")
+        _run(["simulate", "--machine", machine, "--circuit", circuit, "--cycle", cycle,
+              "--out", run_dir])  # fmt: skip
+        shutil.copy(os.path.join(run_dir, produced), os.path.join(args.out, figure))
+
+    _script("experiments/plot_bench.py", "--out", args.out)
+
+    if not args.skip_training:
+        train_dir = os.path.join(args.runs, "jax_ppo_pump")
+        shutil.rmtree(train_dir, ignore_errors=True)  # a fresh run, not a resume
+        _run(["train", "--config", TRAIN_CONFIG, "--out", train_dir])
+        _script("experiments/plot_training.py", train_dir, "--out",
+                os.path.join(args.out, "jax_ppo_learning_curve.png"))  # fmt: skip
+    print(f"figures written to {args.out}; paste the benchmark's table above into README.md")
+
+
+if __name__ == "__main__":
+    main()
