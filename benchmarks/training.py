@@ -41,6 +41,11 @@ def _timed(run) -> tuple[float, float]:
     return wall, (time.process_time() - cpu) / wall
 
 
+def _medians(runs: list[tuple[float, float]]) -> tuple[float, float]:
+    """Median wall [s] and median cores busy of ``_timed`` runs."""
+    return statistics.median(r[0] for r in runs), statistics.median(r[1] for r in runs)
+
+
 def jax_ppo(n_seeds: int, num_envs: int) -> tuple[float, float, float]:
     """(env steps/s over all seeds, median wall s of one run, median cores busy) of jax_ppo with
     ``num_envs`` envs per seed."""
@@ -51,18 +56,14 @@ def jax_ppo(n_seeds: int, num_envs: int) -> tuple[float, float, float]:
     state = trainer.init(jnp.arange(n_seeds, dtype=jnp.uint32))
     state, _ = trainer.period(state)  # compile
     jax.block_until_ready(state)
-    box = [state]
 
     def run() -> None:
-        box[0], metrics = trainer.period(box[0])
-        jax.block_until_ready((box[0], metrics))
+        nonlocal state
+        state, metrics = trainer.period(state)
+        jax.block_until_ready((state, metrics))
 
     wall, cores = _medians([_timed(run) for _ in range(REPEATS)])
     return n_seeds * ITERATIONS * settings.steps_per_iteration / wall, wall, cores
-
-
-def _medians(runs: list[tuple[float, float]]) -> tuple[float, float]:
-    return statistics.median(r[0] for r in runs), statistics.median(r[1] for r in runs)
 
 
 def sb3_ppo() -> tuple[float, float, float]:

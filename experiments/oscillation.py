@@ -32,6 +32,7 @@ from jax.flatten_util import ravel_pytree
 from scipy import signal
 
 from excavator_env.circuits import open_centre
+from excavator_env.integrate import n_substeps
 from excavator_env.rollout import simulate_open_loop
 from experiments.config import RunConfig
 from experiments.simulate import run_simulation, tracking_inputs
@@ -48,14 +49,15 @@ PARTICIPANTS = 4  # states reported per mode, by participation
 JOINTS = ("boom", "arm", "bucket")
 
 
-def _config(**integrator: float) -> RunConfig:
-    return RunConfig.model_validate({**RUN, "integrator": integrator} if integrator else RUN)
+def _config(**sections: dict) -> RunConfig:
+    """The benchmark's run with the given config sections replaced."""
+    return RunConfig.model_validate({**RUN, **sections})
 
 
-def input_power(series: dict, control_dt: float) -> np.ndarray:
-    """[W] mean input power of each control interval."""
-    return np.asarray(series["energy_input"] if "energy_input" in series
-                      else series["ledger_step"]["input"]) / control_dt  # fmt: skip
+def closed_loop_power(config: RunConfig) -> np.ndarray:
+    """[W] mean input power of each control interval of the configured closed-loop run."""
+    run = run_simulation(config)
+    return run.series["energy_input"] / config.integrator.control_dt
 
 
 def swing(power: np.ndarray, control_dt: float) -> list[dict]:
@@ -110,15 +112,18 @@ def modes(machine, state, command, ceiling: float = MODE_CEILING) -> list[dict]:
     return sorted(found, key=lambda m: m["frequency_hz"])
 
 
-def playback(machine, theta0, speed, spool, control_dt, sim_dt):
-    """The spool schedule ``spool`` (n, 3) played open loop from the cycle's start."""
-    n_sub = round(control_dt / sim_dt)
+_simulate_open_loop = jax.jit(simulate_open_loop, static_argnums=(0, 4, 5))
+
+
+def playback(machine, theta0, speed, spool, control_dt, sim_dt) -> tuple[object, np.ndarray]:
+    """The spool schedule ``spool`` (n, 3) played open loop from the cycle's start: the plant
+    state after each control interval (leading axis n) and its mean input power [W]."""
     state0 = open_centre.initial_state(machine, theta0)
     commands = open_centre.Command(spool=jnp.asarray(spool), speed=jnp.full(len(spool), speed))
-    _, _, series = jax.jit(simulate_open_loop, static_argnums=(0, 4, 5))(
-        open_centre, machine, state0, commands, sim_dt, n_sub
+    _, _, series = _simulate_open_loop(
+        open_centre, machine, state0, commands, sim_dt, n_substeps(control_dt, sim_dt)
     )
-    return series
+    return series["state"], np.asarray(series["ledger_step"]["input"]) / control_dt
 
 
 def main() -> None:
@@ -131,38 +136,33 @@ def main() -> None:
                     "band_hz": BAND, "smooth_hz": SMOOTH_HZ}  # fmt: skip
 
     closed = run_simulation(base)
-    report["closed_loop"] = swing(input_power(closed.series, control_dt), control_dt)
+    closed_power = closed.series["energy_input"] / control_dt
+    report["closed_loop"] = swing(closed_power, control_dt)
     report["numerics"] = {
         f"sim_dt/{k}": swing(
-            input_power(run_simulation(_config(sim_dt=sim_dt / k)).series, control_dt), control_dt
+            closed_loop_power(_config(integrator={"sim_dt": sim_dt / k})), control_dt
         )
         for k in (2, 4)
     }
     inp = tracking_inputs(base)
     speed = float(inp.speed)
     spool = np.asarray(closed.series["spool_cmd"])
-    replay = playback(inp.machine, inp.theta0, speed, spool, control_dt, sim_dt)
-    replay_power = input_power(replay, control_dt)
-    report["playback_matches_closed_loop_W"] = float(
-        np.max(np.abs(replay_power - input_power(closed.series, control_dt)))
-    )
+    states, replay_power = playback(inp.machine, inp.theta0, speed, spool, control_dt, sim_dt)
+    report["playback_matches_closed_loop_W"] = float(np.max(np.abs(replay_power - closed_power)))
     sos = signal.butter(FILTER_ORDER, SMOOTH_HZ, fs=1.0 / control_dt, output="sos")
     smooth = signal.sosfiltfilt(sos, spool, axis=0)
-    smooth_series = playback(inp.machine, inp.theta0, speed, smooth, control_dt, sim_dt)
-    report["playback_smooth_spools"] = swing(input_power(smooth_series, control_dt), control_dt)
+    _, smooth_power = playback(inp.machine, inp.theta0, speed, smooth, control_dt, sim_dt)
+    report["playback_smooth_spools"] = swing(smooth_power, control_dt)
 
     gains = {"gain": float(inp.operator.gain[0]) / 2,
              "integral_gain": float(inp.operator.integral_gain[0]) / 2}  # fmt: skip
-    halved = RunConfig.model_validate({**RUN, "operator": gains})
-    report["operator_gains_halved"] = swing(
-        input_power(run_simulation(halved).series, control_dt), control_dt
-    )
+    report["operator_gains_halved"] = swing(closed_loop_power(_config(operator=gains)), control_dt)
 
     points = []
     for start, end in WINDOWS:
         for t in np.arange(start, end + 1e-9, LINEARISE_EVERY):
             k = round(float(t) / control_dt)
-            state = jax.tree.map(lambda leaf, k=k: leaf[k], replay["state"])
+            state = jax.tree.map(lambda leaf, k=k: leaf[k], states)
             command = open_centre.Command(spool=jnp.asarray(spool[k]), speed=jnp.asarray(speed))
             points.append({"t_s": float(t), "modes": modes(inp.machine, state, command),
                            "p_a_MPa": (np.asarray(state.p_a) / 1e6).round(2).tolist(),

@@ -21,6 +21,7 @@ import matplotlib.pyplot as plt
 from excavator_env.envs.episode import run_episode, stateless
 from experiments.evaluate import episode_record, host_series
 from experiments.train import env_and_params, load_run_config
+from experiments.train_config import TrainConfig
 
 CONSTANT_ACTIONS = {"floor (action -1)": -1.0, "ceiling (action +1)": 1.0}
 CONSTANT_STYLES = ("--", ":")
@@ -42,10 +43,9 @@ def scalars(run_dir: str) -> dict[str, tuple[list[int], list[float]]]:
     return series
 
 
-def constant_inputs(run_dir: str) -> dict[str, float]:
+def constant_inputs(config: TrainConfig) -> dict[str, float]:
     """Input energy [J] of each constant pump command on the run's evaluation episode; empty
     unless the run's action mode is ``pump`` (elsewhere a constant action moves the spools)."""
-    config = load_run_config(run_dir)
     if config.env.action_mode != "pump":
         return {}
     core, _, evaluation = env_and_params(config)
@@ -69,6 +69,7 @@ def main() -> None:
     parser.add_argument("--out", required=True)
     args = parser.parse_args()
     data = scalars(args.run_dir)
+    config = load_run_config(args.run_dir)
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
     steps, values = data["train/reward"]
     top.plot(steps, values, ".-", ms=3)
@@ -77,14 +78,14 @@ def main() -> None:
     steps, values = data["eval/input_J"]
     bottom.plot(steps, [v / 1e3 for v in values], "o-", label="learned policy")
     for (label, joules), style in zip(
-        constant_inputs(args.run_dir).items(), CONSTANT_STYLES, strict=False
+        constant_inputs(config).items(), CONSTANT_STYLES, strict=False
     ):
         bottom.axhline(joules / 1e3, color="0.3", ls=style, label=f"constant {label}")
     bottom.set_ylabel("evaluation input [kJ]")
     bottom.set_xlabel("environment steps")
     bottom.legend(fontsize=8)
     bottom.grid(alpha=0.3)
-    e = load_run_config(args.run_dir).env
+    e = config.env
     fig.suptitle(f"{os.path.basename(os.path.normpath(args.run_dir))}: "
                  f"{e.machine} / {e.circuit} / {e.action_mode} on {e.cycle}")  # fmt: skip
     fig.tight_layout()
