@@ -63,12 +63,18 @@ def hold_substeps(
 
 
 def reference_interval(
-    circuit: Any, params: Any, state: Any, command: Any, control_dt: float
+    circuit: Any,
+    params: Any,
+    state: Any,
+    command: Any,
+    control_dt: float,
+    rtol: float = REFERENCE_RTOL,
 ) -> tuple[Any, dict[str, Array]]:
     """Integrate ``circuit.rhs`` over one control interval with the command held, adaptively.
 
     An L-stable implicit Runge-Kutta method (Kvaerno5, diffrax) with error control on the state
-    and on the integrated loss powers; run it in float64 (``jax.enable_x64``). Returns the state
+    and on the integrated loss powers, relative tolerance ``rtol`` per step; run it in float64
+    (``jax.enable_x64``). Returns the state
     at the end of the interval and the interval's energies [J] with every ledger key.
     """
     power_keys = ("input", *LOSS_KEYS)
@@ -88,7 +94,7 @@ def reference_interval(
         t1=control_dt,
         dt0=None,
         y0=y0,
-        stepsize_controller=diffrax.PIDController(rtol=REFERENCE_RTOL, atol=REFERENCE_ATOL),
+        stepsize_controller=diffrax.PIDController(rtol=rtol, atol=REFERENCE_ATOL),
         saveat=diffrax.SaveAt(t1=True),
         max_steps=REFERENCE_MAX_STEPS,
     )

@@ -16,7 +16,7 @@ from jax import numpy as jnp
 
 from controllers import operator
 from excavator_env.energy import ledger_add, ledger_init
-from excavator_env.integrate import hold_substeps, reference_interval
+from excavator_env.integrate import REFERENCE_RTOL, hold_substeps, reference_interval
 from excavator_env.params.types import MachineParams
 
 
@@ -190,7 +190,7 @@ def simulate_spool_cycle(
     )  # fmt: skip
 
 
-@partial(jax.jit, static_argnames=("circuit", "control_dt"))
+@partial(jax.jit, static_argnames=("circuit", "control_dt", "pump_law", "rtol"))
 def reference_cycle(
     circuit: ModuleType,
     machine: MachineParams,
@@ -200,20 +200,24 @@ def reference_cycle(
     theta0: Array,
     speed: Array,
     control_dt: float,
+    pump_law: ModuleType | None = None,
+    pump_params: object = None,
+    rtol: float = REFERENCE_RTOL,
 ) -> tuple[object, dict[str, Array], dict[str, Array]]:
-    """:func:`simulate_cycle` with every control interval solved adaptively (DESIGN.md 3).
+    """:func:`simulate_cycle` with every control interval solved adaptively (DESIGN.md 3), to
+    the relative tolerance ``rtol`` per step.
 
-    The operator is sampled at the same instants and its command held over each interval, as
-    in the environment. Call it under ``jax.enable_x64(True)`` with float64 inputs
-    (:func:`as_float64`) for the float64 reference.
+    The operator and the pump law are sampled at the same instants and their commands held over
+    each interval, as in the environment. Call it under ``jax.enable_x64(True)`` with float64
+    inputs (:func:`as_float64`) for the float64 reference.
     """
 
     def advance(plant, command):
-        return reference_interval(circuit, machine, plant, command, control_dt)
+        return reference_interval(circuit, machine, plant, command, control_dt, rtol)
 
     return _rollout(
         circuit, machine, _operator_source(operator_params, control_dt), (x_ref, v_ref), theta0,
-        speed, control_dt, advance,
+        speed, control_dt, advance, pump_law, pump_params,
     )  # fmt: skip
 
 

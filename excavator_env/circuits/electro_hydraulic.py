@@ -14,11 +14,13 @@ from excavator_env.circuits.load_sensing import (
     state_energies,
     stored_energy,
 )
+from excavator_env.circuits.load_sensing import rhs as _ls_rhs
 from excavator_env.circuits.load_sensing import step as _ls_step
 
 step = partial(_ls_step, regulator="eh")
+rhs = partial(_ls_rhs, regulator="eh")
 
 __all__ = [
-    "Command", "initial_state", "mechanical_energy", "outputs", "state_energies", "step",
+    "Command", "initial_state", "mechanical_energy", "outputs", "rhs", "state_energies", "step",
     "stored_energy",
 ]  # fmt: skip

@@ -36,6 +36,12 @@ def work_potential(params: MachineParams, theta: Array, omega: Array) -> Array:
     return mechanical_energy(params, theta, omega) - tip_potential
 
 
+def tip_power(params: MachineParams, theta: Array, omega: Array) -> Array:
+    """[W] power of the constant tip force on the moving tip, ``F . v_tip``."""
+    lk = params.linkage
+    return jnp.sum(lk.tip_force * linkage.tip_velocity(lk, theta, omega))
+
+
 def chamber_capacitances(params: MachineParams, x: Array) -> tuple[Array, Array]:
     """[m^3/Pa] of both chambers of each cylinder, their work-line hoses lumped in (DESIGN.md 3:
     a hose node of its own would have a ~0.06 ms time constant)."""

@@ -13,6 +13,8 @@ pressures, so each node's balance closes: ``residual`` measures only the float e
 displacement set point comes in the command (:mod:`excavator_env.circuits.electro_hydraulic`).
 """
 
+from collections.abc import Callable
+from functools import partial
 from typing import Any, NamedTuple
 
 import equinox as eqx
@@ -21,7 +23,7 @@ from jax import Array
 from jax import numpy as jnp
 
 from excavator_env.circuits import front
-from excavator_env.circuits.common import lag_step, tank_gallery
+from excavator_env.circuits.common import lag_rate, lag_step, tank_gallery
 from excavator_env.params.types import (
     BenchParams,
     DriveParams,
@@ -199,16 +201,16 @@ def _swash_solve(
     return d_sys, alpha_new, jnp.where(at_stop, 0.0, rate_new)
 
 
-def _lags(hw: LsHardware, drive: DriveParams, state: Any, command: Any, dt: float):
-    """Drive speed, spools and the EH set point: rate-limited lags, exact over the step."""
-    speed = lag_step(command.speed, state.speed, drive.speed_time_constant, drive.speed_rate, dt)
+def _lags(hw: LsHardware, drive: DriveParams, state: Any, command: Any, lag: Callable):
+    """Drive speed, spools and the EH set point: rate-limited first-order lags, through ``lag``
+    (``lag_step`` over a step, or ``lag_rate`` for their time derivatives)."""
+    speed = lag(command.speed, state.speed, drive.speed_time_constant, drive.speed_rate)
     sections, pump = hw.sections, hw.pump
-    spool = lag_step(
-        jnp.clip(command.spool, -1.0, 1.0), state.spool, sections.time_constant, sections.rate, dt
-    )
-    alpha_set = lag_step(
+    spool = lag(jnp.clip(command.spool, -1.0, 1.0), state.spool, sections.time_constant,
+                sections.rate)  # fmt: skip
+    alpha_set = lag(
         jnp.clip(command.displacement, 0.0, 1.0) * pump.alpha_max, state.alpha_set,
-        hw.eh.time_constant, hw.eh.rate * pump.alpha_max, dt,
+        hw.eh.time_constant, hw.eh.rate * pump.alpha_max,
     )  # fmt: skip
     return speed, spool, alpha_set
 
@@ -218,7 +220,7 @@ def _bench_step(
 ) -> tuple[BenchState, dict[str, Array]]:
     fl, hw = params.fluid, params.ls
     p_t = fl.p_tank
-    speed, spool, alpha_set = _lags(hw, params.drive, state, command, dt)
+    speed, spool, alpha_set = _lags(hw, params.drive, state, command, partial(lag_step, dt=dt))
     state = eqx.tree_at(lambda s: s.alpha_set, state, alpha_set)
 
     # valves: sections (LS from the last step), load valves, LS bleed; pump and regulator
@@ -419,16 +421,30 @@ def _excavator_gallery_capacitance(params: MachineParams) -> Array:
     return capacitance(fl, lines.pump_gallery_volume) + hose_capacitance(fl, lines.pump_line)[0]
 
 
-def _excavator_step(
-    params: MachineParams, state: ExcavatorState, command: Command, dt: float, regulator: str
-) -> tuple[ExcavatorState, dict[str, Array]]:
+class _Valves(NamedTuple):
+    """The front's geometry and every flow of the excavator's valves at one state's pressures."""
+
+    x: Array  # [m] strokes (3,)
+    jac: Array  # [m/rad] stroke rates per joint rate (3,)
+    v: Array  # [m/s] piston velocities (3,)
+    p_ls: Array  # [Pa] LS signal
+    sup: Supply  # pump and regulator
+    p_gal: Array  # [Pa] tank gallery
+    a: _Side  # cap-side work lines
+    b: _Side  # rod-side work lines
+    q_bleed: Array  # [m^3/s] LS-line bleed to tank
+    q_ab: Array  # [m^3/s] internal leakage A -> B (3,)
+    q_b_out: Array  # [m^3/s] external leakage of the rod sides (3,)
+
+
+def _excavator_valves(
+    params: MachineParams, state: ExcavatorState, spool: Array, speed: Array, regulator: str
+) -> _Valves:
+    """Pump, regulator, sections, hoses and leakage at ``state``'s pressures for ``spool`` and
+    ``speed``: what the step linearises and the right-hand side evaluates."""
     fl, cyl, lines, hw = params.fluid, params.cylinders, params.lines, params.ls
-    p_t = fl.p_tank
-    speed, spool, alpha_set = _lags(hw, params.drive, state, command, dt)
-    state = eqx.tree_at(lambda s: s.alpha_set, state, alpha_set)
     x, jac = front.geometry(params, state.theta)
     v = jac * state.omega
-
     # hoses: the work lines carry the valve flows (ports solved from the piston-flow guess), the
     # return line what the rods do not store; LS from the guess, the LS line's own lag
     guess_a = state.p_a + hose_pressure_drop(fl, lines.work_lines_a, cyl.area_a * v)
@@ -441,8 +457,74 @@ def _excavator_step(
                         guess_a, p_ls, p_gal)  # fmt: skip
     b = _excavator_side(params, lines.work_lines_b, retract, extend, state.p_sys, state.p_b,
                         guess_b, p_ls, p_gal)  # fmt: skip
-    q_bleed = hw.sections.ls_bleed * (p_ls - p_t)
     q_ab, q_b_out, _ = cylinder.leakage(cyl, fl, state.p_a, state.p_b)
+    q_bleed = hw.sections.ls_bleed * (p_ls - fl.p_tank)
+    return _Valves(x, jac, v, p_ls, sup, p_gal, a, b, q_bleed, q_ab, q_b_out)
+
+
+class _Transported(NamedTuple):
+    """The flows [m^3/s] the ledger charges: a step's linearised ones, or the instant's."""
+
+    pump: Array
+    in_a: Array  # meter-in paths (3,)
+    in_b: Array
+    out_a: Array  # meter-out edges (3,)
+    out_b: Array
+    mu_a: Array  # make-up checks (3,)
+    mu_b: Array
+    relief: Array
+    control: Array  # regulator control flow to case
+    bleed: Array  # LS-line bleed
+
+
+def _excavator_powers(
+    params: MachineParams,
+    shaft: Array,
+    p_metering: Array,
+    gauge: tuple[Array, Array, Array],
+    va: _Valves,
+    q: _Transported,
+) -> dict[str, Array]:
+    """Loss powers [W] for the flows ``q`` at gauge pressures ``gauge`` (gallery, cap and rod
+    sides) with the metering edges fed from ``p_metering`` [Pa abs].
+
+    Every line's drop is taken at the flow it carries, so each hose's loss is ``dp(q) q >= 0``
+    and the pressures between the nodes telescope.
+    """
+    fl, lines = params.fluid, params.lines
+    g_sys, g_a, g_b = gauge
+    q_a, q_b = q.in_a - q.out_a, q.in_b - q.out_b
+    dp_a = hose_pressure_drop(fl, lines.work_lines_a, q_a)
+    dp_b = hose_pressure_drop(fl, lines.work_lines_b, q_b)
+    dp_line = hose_pressure_drop(fl, lines.pump_line, q.pump)[0]
+    q_tank = jnp.sum(q.out_a + q.out_b - q.mu_a - q.mu_b)
+    g_gal = tank_gallery(params, q_tank) - fl.p_tank
+    metering = (p_metering - va.a.p_c) * q.in_a + (p_metering - va.b.p_c) * q.in_b
+    through = (g_sys - g_a - dp_a) * q.in_a + (g_sys - g_b - dp_b) * q.in_b
+    return {
+        "input": shaft,
+        "pump": shaft - (g_sys + dp_line) * q.pump + g_sys * q.control,
+        "prv": g_sys * q.relief,
+        "valves": (
+            jnp.sum(metering)
+            + jnp.sum((g_a + dp_a - g_gal) * q.out_a + (g_b + dp_b - g_gal) * q.out_b)
+            + jnp.sum((g_gal - g_a) * q.mu_a + (g_gal - g_b) * q.mu_b)
+            + g_sys * q.bleed
+        ),
+        "compensators": jnp.sum(through - metering),
+        "hoses": dp_line * q.pump + jnp.sum(dp_a * q_a + dp_b * q_b) + g_gal * q_tank,
+    }
+
+
+def _excavator_step(
+    params: MachineParams, state: ExcavatorState, command: Command, dt: float, regulator: str
+) -> tuple[ExcavatorState, dict[str, Array]]:
+    fl, cyl, hw = params.fluid, params.cylinders, params.ls
+    p_t = fl.p_tank
+    speed, spool, alpha_set = _lags(hw, params.drive, state, command, partial(lag_step, dt=dt))
+    state = eqx.tree_at(lambda s: s.alpha_set, state, alpha_set)
+    va = _excavator_valves(params, state, spool, speed, regulator)
+    x, jac, v, p_ls, sup, p_gal, a, b, q_bleed, q_ab, q_b_out = va
     c_a, c_b = (c / dt for c in front.chamber_capacitances(params, x))
     c_sys = _excavator_gallery_capacitance(params) / dt
     g_ab = cyl.leak_internal
@@ -475,7 +557,7 @@ def _excavator_step(
     d_sys, d_a, d_b, alpha_new, *_ = solve(sup, mu_a, mu_a_s, mu_b, mu_b_s, sup.q_rel, sup.g_rel)
     # check and relief valves and the regulator's branches switch hard: linearise them again
     # where the first solve landed
-    sup = _supply(hw, fl, lines.pump_line, state, speed, p_ls, regulator,
+    sup = _supply(hw, fl, params.lines.pump_line, state, speed, p_ls, regulator,
                   (d_sys, alpha_new - state.alpha))  # fmt: skip
     mu_a, mu_a_s = valves.makeup_flow(params.makeup, p_gal, state.p_a + d_a)
     mu_b, mu_b_s = valves.makeup_flow(params.makeup, p_gal, state.p_b + d_b)
@@ -493,51 +575,68 @@ def _excavator_step(
     p_a = jnp.where(held_a, fl.p_vapour, state.p_a + d_a)
     p_b = jnp.where(held_b, fl.p_vapour, state.p_b + d_b)
 
-    # the flows transported: the solve's linearisation, so each node balances
-    q_pump = sup.out.flow + sup.out.dflow_dp * d_sys + sup.q_alpha * d_alpha
-    in_a = a.meter_in + a.in_ds * d_sys + a.in_dc * d_a
-    in_b = b.meter_in + b.in_ds * d_sys + b.in_dc * d_b
-    out_a = a.meter_out + a.out_ds * d_sys + a.out_dc * d_a
-    out_b = b.meter_out + b.out_ds * d_sys + b.out_dc * d_b
-    mu_a, mu_b = mu_a + mu_a_s * d_a, mu_b + mu_b_s * d_b
-    q_rel = q_rel + g_rel * d_sys
-    q_ctl = sup.q_ctl + sup.g_ctl * d_sys
-
-    # powers at mid-step gauge pressures; every line's drop is taken at the flow it carries, so
-    # each hose's loss is dp(q) q >= 0 and the pressures between the nodes telescope
-    g_sys = state.p_sys - p_t + 0.5 * d_sys
-    g_a, g_b = state.p_a - p_t + 0.5 * d_a, state.p_b - p_t + 0.5 * d_b
-    q_a, q_b = in_a - out_a, in_b - out_b
-    dp_a = hose_pressure_drop(fl, lines.work_lines_a, q_a)
-    dp_b = hose_pressure_drop(fl, lines.work_lines_b, q_b)
-    dp_line = hose_pressure_drop(fl, lines.pump_line, q_pump)[0]
-    q_tank = jnp.sum(out_a + out_b - mu_a - mu_b)
-    g_gal = tank_gallery(params, q_tank) - p_t
-    metering = (state.p_sys - a.p_c) * in_a + (state.p_sys - b.p_c) * in_b
-    through = (g_sys - g_a - dp_a) * in_a + (g_sys - g_b - dp_b) * in_b
-    shaft = sup.out.shaft_power
+    # the flows transported: the solve's linearisation, so each node balances; their powers at
+    # mid-step gauge pressures
+    q = _Transported(
+        pump=sup.out.flow + sup.out.dflow_dp * d_sys + sup.q_alpha * d_alpha,
+        in_a=a.meter_in + a.in_ds * d_sys + a.in_dc * d_a,
+        in_b=b.meter_in + b.in_ds * d_sys + b.in_dc * d_b,
+        out_a=a.meter_out + a.out_ds * d_sys + a.out_dc * d_a,
+        out_b=b.meter_out + b.out_ds * d_sys + b.out_dc * d_b,
+        mu_a=mu_a + mu_a_s * d_a, mu_b=mu_b + mu_b_s * d_b, relief=q_rel + g_rel * d_sys,
+        control=sup.q_ctl + sup.g_ctl * d_sys, bleed=q_bleed,
+    )  # fmt: skip
+    gauge = (state.p_sys - p_t + 0.5 * d_sys, state.p_a - p_t + 0.5 * d_a,
+             state.p_b - p_t + 0.5 * d_b)  # fmt: skip
+    powers = _excavator_powers(params, sup.out.shaft_power, state.p_sys, gauge, va, q)
     moved = front.advance(params, state.theta, state.omega, state.z, p_a, p_b, dt, x, jac)
     new = ExcavatorState(
         theta=moved.theta, omega=moved.omega, p_a=p_a, p_b=p_b, p_sys=state.p_sys + d_sys,
         spool=spool, alpha=alpha_new, rate=rate_new, alpha_set=alpha_set, z=moved.z, speed=speed,
         cavity_a=cavity_a, cavity_b=cavity_b,
     )  # fmt: skip
-    energies = {
-        "input": shaft * dt,
-        "pump": (shaft - (g_sys + dp_line) * q_pump + g_sys * q_ctl) * dt,
-        "prv": g_sys * q_rel * dt,
-        "valves": (
-            jnp.sum(metering)
-            + jnp.sum((g_a + dp_a - g_gal) * out_a + (g_b + dp_b - g_gal) * out_b)
-            + jnp.sum((g_gal - g_a) * mu_a + (g_gal - g_b) * mu_b)
-            + g_sys * q_bleed
-        )
-        * dt,
-        "compensators": jnp.sum(through - metering) * dt,
-        "hoses": (dp_line * q_pump + jnp.sum(dp_a * q_a + dp_b * q_b) + g_gal * q_tank) * dt,
-        "actuators": moved.actuators,
-    }
+    energies = {key: value * dt for key, value in powers.items()}
+    energies["actuators"] = moved.actuators
     return new, energies
+
+
+def _excavator_rhs(
+    params: MachineParams, state: ExcavatorState, command: Command, regulator: str
+) -> tuple[ExcavatorState, dict[str, Array]]:
+    fl, cyl, hw = params.fluid, params.cylinders, params.ls
+    p_t = fl.p_tank
+    va = _excavator_valves(params, state, state.spool, state.speed, regulator)
+    a, b, sup = va.a, va.b, va.sup
+    mu_a, _ = valves.makeup_flow(params.makeup, va.p_gal, state.p_a)
+    mu_b, _ = valves.makeup_flow(params.makeup, va.p_gal, state.p_b)
+    q_rel, _ = valves.relief_flow(hw.relief, state.p_sys)
+    f_a = a.meter_in - a.meter_out + mu_a - va.q_ab - cyl.area_a * va.v
+    f_b = b.meter_in - b.meter_out + mu_b + va.q_ab - va.q_b_out + cyl.area_b * va.v
+    f_sys = sup.out.flow - jnp.sum(a.meter_in + b.meter_in) - q_rel - sup.q_ctl - va.q_bleed
+    c_a, c_b = front.chamber_capacitances(params, va.x)
+    p_a_dot, cavity_a_dot = cavitation.chamber_rates(fl, state.p_a, state.cavity_a, f_a, c_a)
+    p_b_dot, cavity_b_dot = cavitation.chamber_rates(fl, state.p_b, state.cavity_b, f_b, c_b)
+    alpha_dot, rate_dot = swash_pump.plate_rates(hw.pump, state.alpha, state.rate, sup.torque)
+    d_omega, z_dot, actuator_loss = front.rates(
+        params, state.theta, state.omega, state.z, state.p_a, state.p_b
+    )
+    speed_dot, spool_dot, alpha_set_dot = _lags(hw, params.drive, state, command, lag_rate)
+    derivative = ExcavatorState(
+        theta=state.omega, omega=d_omega, p_a=p_a_dot, p_b=p_b_dot,
+        p_sys=f_sys / _excavator_gallery_capacitance(params), spool=spool_dot, alpha=alpha_dot,
+        rate=rate_dot, alpha_set=alpha_set_dot, z=z_dot, speed=speed_dot,
+        cavity_a=cavity_a_dot, cavity_b=cavity_b_dot,
+    )  # fmt: skip
+    q = _Transported(
+        pump=sup.out.flow, in_a=a.meter_in, in_b=b.meter_in, out_a=a.meter_out,
+        out_b=b.meter_out, mu_a=mu_a, mu_b=mu_b, relief=q_rel, control=sup.q_ctl,
+        bleed=va.q_bleed,
+    )  # fmt: skip
+    gauge = (state.p_sys - p_t, state.p_a - p_t, state.p_b - p_t)
+    powers = _excavator_powers(params, sup.out.shaft_power, state.p_sys, gauge, va, q)
+    powers["actuators"] = actuator_loss
+    powers["tip_power"] = front.tip_power(params, state.theta, state.omega)
+    return derivative, powers
 
 
 def step(
@@ -555,6 +654,24 @@ def step(
     if isinstance(params, BenchParams):
         return _bench_step(params, state, command, dt, regulator)
     return _excavator_step(params, state, command, dt, regulator)
+
+
+def rhs(
+    params: MachineParams, state: ExcavatorState, command: Command, regulator: str = "ls"
+) -> tuple[ExcavatorState, dict[str, Array]]:
+    """Continuous-time right-hand side of an excavator: ``d state / dt`` and the loss powers [W].
+
+    The same components as :func:`step`, each at the state's own pressures (the LS signal from
+    the piston-flow ports, as the step takes it). The powers carry ``input``, every loss key and
+    ``tip_power``; ``actuator_work`` and ``fluid_stored`` follow from :func:`mechanical_energy`
+    and :func:`stored_energy`. For the adaptive reference solve (DESIGN.md section 3).
+    """
+    if isinstance(params, BenchParams):
+        raise TypeError(
+            "load_sensing.rhs: params must be MachineParams (an excavator); the seed 001 rig is "
+            "checked against its measurements, not a reference solve"
+        )
+    return _excavator_rhs(params, state, command, regulator)
 
 
 def stored_energy(params: BenchParams | MachineParams, state: Any) -> Array:

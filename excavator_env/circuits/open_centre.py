@@ -22,7 +22,7 @@ from jax import numpy as jnp
 from excavator_env.circuits import front
 from excavator_env.circuits.common import lag_rate, lag_step, tank_gallery
 from excavator_env.params.types import MachineParams
-from excavator_env.plant import cavitation, cylinder, linkage, valves
+from excavator_env.plant import cavitation, cylinder, valves
 from excavator_env.plant.fluid import capacitance, compression_energy
 from excavator_env.plant.hose import hose_capacitance, hose_pressure_drop
 from excavator_env.plant.hose import port_pressure as hose_port_pressure
@@ -378,7 +378,6 @@ def rhs(params: MachineParams, state: PlantState, command: Command) -> tuple[Pla
     The powers carry ``input`` and every loss key; ``actuator_work`` and ``fluid_stored`` follow
     from the state functions :func:`mechanical_energy` and :func:`stored_energy`.
     """
-    lk = params.linkage
     x, jac = front.geometry(params, state.theta)
     v = jac * state.omega
     f = _flows(params, state.p_sys, state.p_a, state.p_b, state.pav, state.spool, state.speed, v)
@@ -388,15 +387,14 @@ def rhs(params: MachineParams, state: PlantState, command: Command) -> tuple[Pla
     d_omega, z_dot, actuator_loss = front.rates(
         params, state.theta, state.omega, state.z, state.p_a, state.p_b
     )
-    # a chamber at vapour pressure that is still being emptied, or holding a cavity, stays there
-    p_v = params.fluid.p_vapour
-    held_a = (state.cavity_a > 0.0) | ((state.p_a <= p_v) & (f_a < 0.0))
-    held_b = (state.cavity_b > 0.0) | ((state.p_b <= p_v) & (f_b < 0.0))
+    fl = params.fluid
+    p_a_dot, cavity_a_dot = cavitation.chamber_rates(fl, state.p_a, state.cavity_a, f_a, c_a)
+    p_b_dot, cavity_b_dot = cavitation.chamber_rates(fl, state.p_b, state.cavity_b, f_b, c_b)
     derivative = PlantState(
         theta=state.omega,
         omega=d_omega,
-        p_a=jnp.where(held_a, 0.0, f_a / c_a),
-        p_b=jnp.where(held_b, 0.0, f_b / c_b),
+        p_a=p_a_dot,
+        p_b=p_b_dot,
         p_sys=f_sys / c_sys,
         spool=lag_rate(
             jnp.clip(command.spool, -1.0, 1.0),
@@ -409,12 +407,12 @@ def rhs(params: MachineParams, state: PlantState, command: Command) -> tuple[Pla
         speed=lag_rate(
             command.speed, state.speed, params.drive.speed_time_constant, params.drive.speed_rate
         ),
-        cavity_a=jnp.where(held_a, -f_a, 0.0),
-        cavity_b=jnp.where(held_b, -f_b, 0.0),
+        cavity_a=cavity_a_dot,
+        cavity_b=cavity_b_dot,
     )
     powers = _hydraulic_powers(params, f, state.p_sys, state.p_a, state.p_b)
     powers["actuators"] = actuator_loss
-    powers["tip_power"] = jnp.sum(lk.tip_force * linkage.tip_velocity(lk, state.theta, state.omega))
+    powers["tip_power"] = front.tip_power(params, state.theta, state.omega)
     return derivative, powers
 
 

@@ -69,3 +69,13 @@ def cavity_volume(held: Array, volume: Array, shortfall: Array, dt: float) -> Ar
     [m^3/s], the volume its oil cannot follow (``m d - g_ab d_twin - f - k d_sys`` of its row); a
     free chamber's has been filled (its row carries ``-volume / dt``)."""
     return jnp.where(held, jnp.maximum(volume + shortfall * dt, 0.0), 0.0)
+
+
+def chamber_rates(
+    fluid: FluidParams, pressure: Array, cavity: Array, inflow: Array, capacitance: Array
+) -> tuple[Array, Array]:
+    """Continuous ``dp/dt`` [Pa/s] and ``d cavity/dt`` [m^3/s] of chambers with net ``inflow``
+    [m^3/s] and ``capacitance`` [m^3/Pa]: a chamber holding a cavity, or at vapour pressure and
+    still being emptied, stays at ``p_v`` while its cavity takes the balance. Arrays (3,)."""
+    held = (cavity > 0.0) | ((pressure <= fluid.p_vapour) & (inflow < 0.0))
+    return jnp.where(held, 0.0, inflow / capacitance), jnp.where(held, -inflow, 0.0)

@@ -25,6 +25,11 @@ from excavator_env.params.types import (
 )
 
 _ROOT_FLOOR = 1.0  # [Pa] keeps d sqrt(p)/dp finite at zero delivery pressure
+# [s] the continuous form's end stops: a stiff, critically damped contact of this time constant,
+# whose penetration under the largest control torque stays below 1e-4 rad; the fixed step's
+# inelastic clip is its limit. A hard switch at the stop would need the solver to place a step
+# at the crossing to within rounding (Zeno chatter in a limit cycle at the stop).
+STOP_CONTACT_TIME = 1e-5
 
 
 def pressure_torque(pump: SwashPumpParams, p_gauge: Array, alpha: Array) -> tuple[Array, Array]:
@@ -111,3 +116,23 @@ def karnopp_slip_torque(fr: KarnoppParams, rate: Array, direction: Array) -> Arr
     return (
         fr.coulomb + (fr.static - fr.coulomb) * jnp.exp(-fr.stribeck * jnp.abs(rate))
     ) * direction
+
+
+def plate_rates(
+    pump: SwashPumpParams, alpha: Array, rate: Array, torque: Array
+) -> tuple[Array, Array]:
+    """Continuous ``d alpha/dt`` [rad/s] and ``d rate/dt`` [rad/s^2] of the swash plate under the
+    net ``torque`` [N m] (pressure, spring and control piston; > 0 strokes).
+
+    The fixed step's equation of motion (seed 003 eqs. 4-5, 11) with its two switches in their
+    regularised continuous forms, which an adaptive solver can integrate: Karnopp's stick band
+    becomes a Coulomb-Stribeck torque that fades in as ``tanh(rate / stick_rate)`` (a stuck plate
+    creeps below ``stick_rate``), and the end stops at 0 and ``alpha_max`` a contact of time
+    constant ``STOP_CONTACT_TIME``. A stuck plate pressed against its break-away, or one in a
+    limit cycle at a stop, makes the hard switches chatter at a single instant.
+    """
+    fr = pump.friction
+    friction = fr.viscous * rate + karnopp_slip_torque(fr, rate, jnp.tanh(rate / fr.stick_rate))
+    beyond = jnp.minimum(alpha, 0.0) + jnp.maximum(alpha - pump.alpha_max, 0.0)
+    contact = -(beyond / STOP_CONTACT_TIME + jnp.where(beyond != 0.0, 2.0 * rate, 0.0))
+    return rate, (torque - friction) / pump.inertia + contact / STOP_CONTACT_TIME

@@ -4,6 +4,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+from excavator_env.params import get_machine
 from excavator_env.params.sets import bench_two_sections
 from excavator_env.plant import flow_sharing, swash_pump
 
@@ -51,3 +52,29 @@ def test_compensated_sections_share_flow_by_opening_whatever_their_loads():
     # the lower load's compensator takes up the difference: its flow barely moves
     assert float(high.flow[1]) == pytest.approx(float(low.flow[1]), rel=LOAD_INDEPENDENCE)
     assert float(high.opening[1]) > float(low.opening[1])
+
+
+PLATE_RTOL = 1e-6  # float32 rounding of a few terms; tanh(rate / stick_rate) is 1 to 1e-200
+STOP_PENETRATION = 1e-4  # [rad] the contact's budget: 3e-4 of the stroke (swash_pump comment)
+
+
+@pytest.mark.parametrize("machine_name", ["jcb_micro", "casoli_9t"])
+def test_continuous_plate_slides_as_the_step_and_stops_within_its_budget(machine_name):
+    """``plate_rates``: sliding well above the stick band it is seed 003 eq. 11 exactly; pressed
+    into the zero stop by the largest destroking torque (delivery at the cut-off on the control
+    piston and on the pistons, no spring), the contact holds it within ``STOP_PENETRATION``."""
+    machine = get_machine(machine_name)
+    pump, fr = machine.ls.pump, machine.ls.pump.friction
+    rate, torque = jnp.asarray(0.5), jnp.asarray(3.0 * fr.static)
+    alpha_dot, accel = swash_pump.plate_rates(pump, jnp.asarray(0.1), rate, torque)
+    slip = swash_pump.karnopp_slip_torque(fr, rate, jnp.asarray(1.0))
+    expected = (torque - fr.viscous * rate - slip) / pump.inertia
+    assert float(alpha_dot) == float(rate)
+    assert float(accel) == pytest.approx(float(expected), rel=PLATE_RTOL)
+    cutoff = machine.ls.regulator.cutoff
+    pistons, _ = swash_pump.pressure_torque(pump, cutoff, jnp.asarray(0.0))
+    largest = pump.actuator_area * pump.actuator_arm * cutoff - pistons
+    _, pushed_back = swash_pump.plate_rates(
+        pump, jnp.asarray(-STOP_PENETRATION), jnp.asarray(0.0), -largest
+    )
+    assert float(pushed_back) > 0.0
