@@ -8,8 +8,8 @@ fixed step integrate one model.
 
 The known term: a chamber's oil is linearly compressible with capacitance ``C(x) = V(x) / beta``
 and stored energy ``C p_g^2 / 2``, so a moving piston changes the stored energy by
-``p_g^2 / 2 dC/dt`` that no flow supplies (about ``p_g / 2 beta``, 0.1-0.3 %, of the piston
-power). It is the part of the ledger's residual that is the model's and not the scheme's.
+``p_g^2 / 2 dC/dt`` that no flow supplies (``p_g / 2 beta`` of the piston power: 0.17 % at 5 MPa,
+0.67 % at 20 MPa). It is the part of the ledger's residual that is the model's, not the scheme's.
 """
 
 import equinox as eqx
