@@ -53,3 +53,17 @@ def shares(energy: dict[str, float]) -> dict[str, float]:
     """Fractions of ``input`` (0.32, not 32) per loss category and actuator work."""
     total = energy["input"]
     return {key: float(energy[key]) / total if total else 0.0 for key in SHARE_KEYS}
+
+
+AGREEMENT_REL = 0.01  # DESIGN.md section 3: 1 % of max(|E_k|, floor) ...
+AGREEMENT_FLOOR = 0.01  # ... with the floor at 1 % of input (keeps near-zero categories honest)
+
+
+def agreement_shares(result: dict[str, float], reference: dict[str, float]) -> dict[str, float]:
+    """Each category's |difference| from ``reference`` [J] over DESIGN.md section 3's bound for
+    convergence and reference solves (a share of 1 or more fails it); ``residual`` left out."""
+    shares = {}
+    for key in LEDGER_KEYS[:-1]:
+        bound = AGREEMENT_REL * max(abs(reference[key]), AGREEMENT_FLOOR * reference["input"])
+        shares[key] = abs(result[key] - reference[key]) / bound
+    return shares

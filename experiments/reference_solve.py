@@ -21,25 +21,11 @@ import jax
 import numpy as np
 from jax import numpy as jnp
 
-from excavator_env.energy import LEDGER_KEYS
+from excavator_env.energy import agreement_shares
 from excavator_env.integrate import REFERENCE_ATOL, REFERENCE_RTOL, n_substeps
 from excavator_env.rollout import as_float64, reference_cycle, simulate_cycle
 from experiments.config import RunConfig
 from experiments.simulate import tracking_inputs
-
-AGREEMENT_REL = 0.01  # DESIGN.md section 3: 1 % of max(|E_k|, floor) ...
-AGREEMENT_FLOOR = 0.01  # ... with the floor at 1 % of input
-
-
-def agreement(result: dict[str, float], reference: dict[str, float]) -> dict[str, float]:
-    """Each category's |difference| from ``reference`` over DESIGN.md's bound (> 1 fails)."""
-    out = {}
-    for key in LEDGER_KEYS:
-        if key == "residual":
-            continue
-        bound = AGREEMENT_REL * max(abs(reference[key]), AGREEMENT_FLOOR * reference["input"])
-        out[key] = abs(result[key] - reference[key]) / bound
-    return out
 
 
 def _ledger(ledger: dict) -> dict[str, float]:
@@ -82,7 +68,7 @@ def run(config: RunConfig, intervals: int | None, rtol: float = REFERENCE_RTOL) 
         "reference_rtol": rtol,
         "reference_atol": REFERENCE_ATOL,
         "ledger": {**fixed, "reference": reference},
-        "share_of_bound": {label: agreement(led, reference) for label, led in fixed.items()},
+        "share_of_bound": {label: agreement_shares(led, reference) for label, led in fixed.items()},
         "wall_s": seconds,
     }
 

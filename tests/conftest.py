@@ -14,14 +14,12 @@ from controllers import operator
 from excavator_env.circuits import open_centre
 from excavator_env.cycles import get_cycle
 from excavator_env.cycles.jcmas import inverse_kinematics
-from excavator_env.energy import LEDGER_KEYS
+from excavator_env.energy import agreement_shares
 from excavator_env.params import get_machine
 from excavator_env.rollout import simulate_cycle
 
 CONTROL_DT = 0.02  # [s] the default control interval
 DEFAULT_SUBSTEPS = 10  # sim_dt = 2 ms, the default
-AGREEMENT_REL = 0.01  # DESIGN.md section 3: 1 % of max(|E_k|, floor) ...
-AGREEMENT_FLOOR = 0.01  # ... with the floor at 1 % of input (keeps near-zero categories honest)
 
 # Many modules compile the same programs (a machine's cycle, an env's step); each module's
 # in-memory caches are dropped below, so the suite keeps its compiled programs on disk for the
@@ -44,11 +42,8 @@ def _free_compiled_programs():
 
 def assert_ledgers_agree(result: dict, reference: dict) -> None:
     """DESIGN.md section 3's convergence and reference tolerance on every category but residual."""
-    for key in LEDGER_KEYS:
-        if key == "residual":
-            continue
-        bound = AGREEMENT_REL * max(abs(reference[key]), AGREEMENT_FLOOR * reference["input"])
-        assert abs(result[key] - reference[key]) < bound, (key, result[key], reference[key])
+    for key, share in agreement_shares(result, reference).items():
+        assert share < 1.0, (key, result[key], reference[key])
 
 
 @pytest.fixture(scope="session")
