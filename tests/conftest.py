@@ -2,6 +2,7 @@
 
 import atexit
 import gc
+import os
 import shutil
 import tempfile
 
@@ -23,11 +24,35 @@ DEFAULT_SUBSTEPS = 10  # sim_dt = 2 ms, the default
 
 # Many modules compile the same programs (a machine's cycle, an env's step); each module's
 # in-memory caches are dropped below, so the suite keeps its compiled programs on disk for the
-# session instead. Empty at the start of every run: nothing carries over between runs.
-_XLA_CACHE = tempfile.mkdtemp(prefix="excavator-gym-xla-")
-atexit.register(shutil.rmtree, _XLA_CACHE, ignore_errors=True)
-jax.config.update("jax_compilation_cache_dir", _XLA_CACHE)
+# session instead, one directory for both xdist workers (the controller makes it before they
+# start and removes it at the end). Empty at the start of every run: nothing carries over
+# between runs. A size limit turns on the cache's file lock, which makes it safe to share.
+_XLA_CACHE_VARIABLE = "EXCAVATOR_GYM_TEST_XLA_CACHE"
+_XLA_CACHE_BYTES = 8 * 2**30  # [B] a bound, never reached: it only switches the lock on
+if _XLA_CACHE_VARIABLE not in os.environ:
+    os.environ[_XLA_CACHE_VARIABLE] = tempfile.mkdtemp(prefix="excavator-gym-xla-")
+    atexit.register(shutil.rmtree, os.environ[_XLA_CACHE_VARIABLE], ignore_errors=True)
+jax.config.update("jax_compilation_cache_dir", os.environ[_XLA_CACHE_VARIABLE])
+jax.config.update("jax_compilation_cache_max_size", _XLA_CACHE_BYTES)
 jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)  # [s] skip trivial ones
+
+# The longest files first, each started while the other worker takes the rest (measured on 2
+# cores: about 20, 17, 12 and 12 minutes of one worker): xdist keeps the collection order
+# (--no-loadscope-reorder) and hands out whole files.
+_LONGEST_FIRST = (
+    "tests/envs/test_envs.py",
+    "tests/envs/test_reward.py",
+    "tests/test_reference_solve.py",
+    "tests/test_benchmark.py",
+)
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    def rank(item: pytest.Item) -> int:
+        path = item.nodeid.split("::")[0]
+        return _LONGEST_FIRST.index(path) if path in _LONGEST_FIRST else len(_LONGEST_FIRST)
+
+    items.sort(key=rank)  # stable: each file keeps its own order
 
 
 @pytest.fixture(autouse=True, scope="module")

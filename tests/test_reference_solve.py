@@ -16,8 +16,8 @@ from excavator_env.rollout import as_float64, reference_cycle
 from tests.conftest import CONTROL_DT, DEFAULT_SUBSTEPS, assert_ledgers_agree
 
 # digging only, the cycle issue 13 names for every circuit's reference: an adaptive float64 run
-# of one cycle took 689 s on 2 cores beside a second test worker (levelling is held by
-# convergence)
+# of one cycle took 689 s at rtol 1e-7 on 2 cores beside a second test worker, 523 s at the
+# default 1e-5 with the fixed-step runs (levelling is held by convergence)
 CYCLES = ("jcmas_digging",)
 REFERENCE_CLOSURE = 0.005  # |residual| / input, as for the fixed-step ledger
 
