@@ -37,7 +37,7 @@ jax.config.update("jax_compilation_cache_max_size", _XLA_CACHE_BYTES)
 jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)  # [s] skip trivial ones
 
 # The longest files first, each started while the other worker takes the rest (measured on 2
-# cores: about 20, 17, 12 and 12 minutes of one worker): xdist keeps the collection order
+# cores: about 14, 9, 9 and 6 minutes of one worker): xdist keeps the collection order
 # (--no-loadscope-reorder) and hands out whole files.
 _LONGEST_FIRST = (
     "tests/envs/test_envs.py",
