@@ -14,6 +14,8 @@ from jax import numpy as jnp
 LOSS_KEYS = ("pump", "pav", "prv", "valves", "compensators", "hoses", "actuators")
 LEDGER_KEYS = ("input", *LOSS_KEYS, "actuator_work", "fluid_stored", "residual")
 SHARE_KEYS = (*LOSS_KEYS, "actuator_work")
+AGREEMENT_REL = 0.01  # DESIGN.md section 3: 1 % of max(|E_k|, floor) ...
+AGREEMENT_FLOOR = 0.01  # ... with the floor at 1 % of input (keeps near-zero categories honest)
 
 
 def with_residual(step: dict[str, Array]) -> dict[str, Array]:
@@ -53,10 +55,6 @@ def shares(energy: dict[str, float]) -> dict[str, float]:
     """Fractions of ``input`` (0.32, not 32) per loss category and actuator work."""
     total = energy["input"]
     return {key: float(energy[key]) / total if total else 0.0 for key in SHARE_KEYS}
-
-
-AGREEMENT_REL = 0.01  # DESIGN.md section 3: 1 % of max(|E_k|, floor) ...
-AGREEMENT_FLOOR = 0.01  # ... with the floor at 1 % of input (keeps near-zero categories honest)
 
 
 def agreement_shares(result: dict[str, float], reference: dict[str, float]) -> dict[str, float]:

@@ -16,8 +16,8 @@ from excavator_env.energy import LOSS_KEYS, with_residual
 
 SUBSTEP_RTOL = 1e-9  # relative tolerance on control_dt / sim_dt being an integer
 # [-] reference solve: relative error per step. Against 1e-7 on jcb_micro open-centre digging
-# (150 intervals) every ledger category moved by at most 0.03 J of 5,701 J input, 5e-4 of the
-# 1 % bound, in 2.8 x fewer steps
+# (150 intervals) every ledger category moved by at most 0.03 J of 5,701 J input (DESIGN.md 3's
+# bound is at least 0.57 J there), in 2.8 x fewer steps
 REFERENCE_RTOL = 1e-5
 REFERENCE_ATOL = 1e-9  # [state units] absolute floor; bristle states are ~1e-4 m
 REFERENCE_MAX_STEPS = 100_000  # per control interval; an end-stop impact needs a few thousand
