@@ -2,15 +2,10 @@
 
 Two checks of ``rhs`` that need no integration, in float64 at one state away from every switch
 (front and swash plate moving, spools open, no cavity): its powers close the energy balance
-instantaneously but for one known term, and it is the limit of the fixed step,
+instantaneously, a moving piston included (the oil's flow potential and compression energy are
+an exact pair, ``plant.fluid.flow_potential``), and it is the limit of the fixed step,
 ``(step(s, dt) - s) / dt -> rhs(s)``, in every state and every power, so the reference and the
-fixed step integrate one model.
-
-The known term: a chamber's oil is linearly compressible with capacitance ``C(x) = V(x) / beta``
-and stored energy ``C p_g^2 / 2``, so a moving piston changes the stored energy by
-``p_g^2 / 2 dC/dt`` that no flow supplies (``p_g / 2 beta`` of the piston power: 0.17 % at 5 MPa,
-0.67 % at 20 MPa). It is the part of the ledger's residual that is the model's, not the scheme's.
-"""
+fixed step integrate one model."""
 
 import equinox as eqx
 import jax
@@ -18,7 +13,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from excavator_env.circuits import electro_hydraulic, front, load_sensing, open_centre
+from excavator_env.circuits import electro_hydraulic, load_sensing, open_centre
 from excavator_env.cycles import get_cycle
 from excavator_env.cycles.jcmas import inverse_kinematics
 from excavator_env.energy import LOSS_KEYS
@@ -67,7 +62,7 @@ def _moving_state(circuit, machine):
 @pytest.fixture(scope="module")
 def cases():
     """(machine, circuit) -> (rhs derivative, rhs powers, d/dt of the state functions along
-    rhs, the step's (s' - s) / dt, the step's energies / dt, the chambers' p_g^2/2 dC/dt)."""
+    rhs, the step's (s' - s) / dt, the step's energies / dt)."""
     out = {}
     with jax.enable_x64(True):
         for machine_name in MACHINES:
@@ -87,16 +82,7 @@ def cases():
                     before = circuit.state_energies(machine, state)
                     step_powers = {k: v / LIMIT_DT for k, v in energies.items()}
                     step_powers |= {k: (after[k] - before[k]) / LIMIT_DT for k in after}
-                    x_rate = front.geometry(machine, state.theta)[1] * state.omega
-                    _, c_rate = jax.jvp(
-                        lambda x: front.chamber_capacitances(machine, x),
-                        (front.geometry(machine, state.theta)[0],), (x_rate,),
-                    )  # fmt: skip
-                    gauge = machine.fluid.p_tank
-                    volume_term = 0.5 * jnp.sum(
-                        (state.p_a - gauge) ** 2 * c_rate[0] + (state.p_b - gauge) ** 2 * c_rate[1]
-                    )
-                    return derivative, powers, rates, difference, step_powers, volume_term
+                    return derivative, powers, rates, difference, step_powers
 
                 out[(machine_name, name)] = jax.device_get(evaluate(machine, state, command))
     return out
@@ -105,21 +91,21 @@ def cases():
 @pytest.mark.parametrize("circuit", CIRCUITS)
 @pytest.mark.parametrize("machine_name", MACHINES)
 def test_rhs_powers_close_the_energy_balance(cases, machine_name, circuit):
-    """input = losses + d/dt (work potential + stored energy) - p_g^2/2 dC/dt, from the rhs."""
-    _, powers, rates, _, _, volume_term = cases[(machine_name, circuit)]
+    """input = losses + d/dt (work potential + stored energy), from the rhs."""
+    _, powers, rates, _, _ = cases[(machine_name, circuit)]
     spent = sum(float(powers.get(key, 0.0)) for key in LOSS_KEYS) + sum(
         float(v) for v in rates.values()
     )
     assert float(powers["input"]) > 0.0
-    gap = float(powers["input"]) - spent + float(volume_term)
-    assert abs(gap) < BALANCE_RTOL * float(powers["input"]), (gap, float(volume_term))
+    gap = float(powers["input"]) - spent
+    assert abs(gap) < BALANCE_RTOL * float(powers["input"]), gap
 
 
 @pytest.mark.parametrize("circuit", CIRCUITS)
 @pytest.mark.parametrize("machine_name", MACHINES)
 def test_fixed_step_tends_to_the_rhs(cases, machine_name, circuit):
     """Every state's rate and every power of the step approach the rhs's as dt -> 0."""
-    derivative, powers, rates, difference, step_powers, _ = cases[(machine_name, circuit)]
+    derivative, powers, rates, difference, step_powers = cases[(machine_name, circuit)]
     for field in derivative.__dataclass_fields__:
         want = np.asarray(getattr(derivative, field))
         got = np.asarray(getattr(difference, field))

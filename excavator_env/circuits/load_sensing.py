@@ -34,7 +34,7 @@ from excavator_env.params.types import (
     SwashPumpParams,
 )
 from excavator_env.plant import cavitation, cylinder, flow_sharing, swash_pump, valves
-from excavator_env.plant.fluid import capacitance, compression_energy
+from excavator_env.plant.fluid import capacitance, compression_energy, flow_potential
 from excavator_env.plant.hose import hose_capacitance, hose_pressure_drop
 from excavator_env.plant.hose import port_pressure as hose_port_pressure
 from excavator_env.plant.pump import PumpOutput, gear_pump
@@ -272,17 +272,21 @@ def _bench_step(
     dp_line = hose_pressure_drop(fl, params.pump_line, q_pump)[0]  # at the flow it carries
     q_sections = q_sec + q_sec_ds * d_sys + q_sec_dl * d_load
     q_loads = q_load + g_load * d_load
-    through = (mid_sys - mid_load) * q_sections
-    metering = (state.p_sys - sec.p_intermediate) * q_sections
+    # each element drops the oil's flow potential (fluid.flow_potential), so the fluxes telescope
+    phi_sys, phi_load = flow_potential(fl, mid_sys), flow_potential(fl, mid_load)
+    phi_line = flow_potential(fl, mid_sys + dp_line)
+    phi_metering = flow_potential(fl, state.p_sys - p_t)
+    through = (phi_sys - phi_load) * q_sections
+    metering = (phi_metering - flow_potential(fl, sec.p_intermediate - p_t)) * q_sections
     energies = {
         "input": out.shaft_power * dt,
-        "pump": (out.shaft_power - (mid_sys + dp_line) * q_pump) * dt
-        + mid_sys * (sup.q_ctl + sup.g_ctl * d_sys) * dt,
-        "prv": mid_sys * (sup.q_rel + sup.g_rel * d_sys) * dt,
-        "valves": (jnp.sum(metering) + mid_sys * q_bleed) * dt,
+        "pump": (out.shaft_power - phi_line * q_pump) * dt
+        + phi_sys * (sup.q_ctl + sup.g_ctl * d_sys) * dt,
+        "prv": phi_sys * (sup.q_rel + sup.g_rel * d_sys) * dt,
+        "valves": (jnp.sum(metering) + phi_sys * q_bleed) * dt,
         "compensators": jnp.sum(through - metering) * dt,
-        "hoses": dp_line * q_pump * dt,
-        "actuator_work": jnp.sum(mid_load * q_loads) * dt,
+        "hoses": (phi_line - phi_sys) * q_pump * dt,
+        "actuator_work": jnp.sum(phi_load * q_loads) * dt,
     }
     return new, energies
 
@@ -488,8 +492,9 @@ def _excavator_powers(
     """Loss powers [W] for the flows ``q`` at gauge pressures ``gauge`` (gallery, cap and rod
     sides) with the metering edges fed from ``p_metering`` [Pa abs].
 
-    Every line's drop is taken at the flow it carries, so each hose's loss is ``dp(q) q >= 0``
-    and the pressures between the nodes telescope.
+    Every line's drop is taken at the flow it carries, so each hose's loss is ``dp(q) q >= 0``,
+    and each element the oil's drop in flow potential (:func:`fluid.flow_potential`), so the
+    fluxes between the nodes telescope.
     """
     fl, lines = params.fluid, params.lines
     g_sys, g_a, g_b = gauge
@@ -499,20 +504,30 @@ def _excavator_powers(
     dp_line = hose_pressure_drop(fl, lines.pump_line, q.pump)[0]
     q_tank = jnp.sum(q.out_a + q.out_b - q.mu_a - q.mu_b)
     g_gal = tank_gallery(params, q_tank) - fl.p_tank
-    metering = (p_metering - va.a.p_c) * q.in_a + (p_metering - va.b.p_c) * q.in_b
-    through = (g_sys - g_a - dp_a) * q.in_a + (g_sys - g_b - dp_b) * q.in_b
+    phi_sys, phi_a, phi_b = (flow_potential(fl, g) for g in gauge)
+    phi_port_a = flow_potential(fl, g_a + dp_a)
+    phi_port_b = flow_potential(fl, g_b + dp_b)
+    phi_gal = flow_potential(fl, g_gal)
+    phi_line = flow_potential(fl, g_sys + dp_line)
+    phi_metering = flow_potential(fl, p_metering - fl.p_tank)
+    phi_c_a = flow_potential(fl, va.a.p_c - fl.p_tank)
+    phi_c_b = flow_potential(fl, va.b.p_c - fl.p_tank)
+    metering = (phi_metering - phi_c_a) * q.in_a + (phi_metering - phi_c_b) * q.in_b
+    through = (phi_sys - phi_port_a) * q.in_a + (phi_sys - phi_port_b) * q.in_b
     return {
         "input": shaft,
-        "pump": shaft - (g_sys + dp_line) * q.pump + g_sys * q.control,
-        "prv": g_sys * q.relief,
+        "pump": shaft - phi_line * q.pump + phi_sys * q.control,
+        "prv": phi_sys * q.relief,
         "valves": (
             jnp.sum(metering)
-            + jnp.sum((g_a + dp_a - g_gal) * q.out_a + (g_b + dp_b - g_gal) * q.out_b)
-            + jnp.sum((g_gal - g_a) * q.mu_a + (g_gal - g_b) * q.mu_b)
-            + g_sys * q.bleed
+            + jnp.sum((phi_port_a - phi_gal) * q.out_a + (phi_port_b - phi_gal) * q.out_b)
+            + jnp.sum((phi_gal - phi_a) * q.mu_a + (phi_gal - phi_b) * q.mu_b)
+            + phi_sys * q.bleed
         ),
         "compensators": jnp.sum(through - metering),
-        "hoses": dp_line * q.pump + jnp.sum(dp_a * q_a + dp_b * q_b) + g_gal * q_tank,
+        "hoses": (phi_line - phi_sys) * q.pump
+        + jnp.sum((phi_port_a - phi_a) * q_a + (phi_port_b - phi_b) * q_b)
+        + phi_gal * q_tank,
     }
 
 

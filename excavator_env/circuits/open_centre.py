@@ -23,7 +23,7 @@ from excavator_env.circuits import front
 from excavator_env.circuits.common import lag_rate, lag_step, tank_gallery
 from excavator_env.params.types import MachineParams
 from excavator_env.plant import cavitation, cylinder, valves
-from excavator_env.plant.fluid import capacitance, compression_energy
+from excavator_env.plant.fluid import capacitance, compression_energy, flow_potential
 from excavator_env.plant.hose import hose_capacitance, hose_pressure_drop
 from excavator_env.plant.hose import port_pressure as hose_port_pressure
 from excavator_env.plant.orifice import orifice_flow
@@ -185,8 +185,9 @@ def _hydraulic_powers(
 ) -> dict[str, Array]:
     """Loss powers [W] of pump, PAV, PRV, valves and hoses for consistent flows and pressures.
 
-    Every line's drop is taken at the flow it carries, so each hose loses ``dp(q) q >= 0`` and
-    the pressures between the nodes telescope.
+    Every line's drop is taken at the flow it carries, so each hose loses ``dp(q) q >= 0``, and
+    each element the oil's drop in flow potential (:func:`fluid.flow_potential`), so the fluxes
+    between the nodes telescope.
     """
     fl, lines = params.fluid, params.lines
     p_t = fl.p_tank
@@ -196,24 +197,29 @@ def _hydraulic_powers(
     p_out = p_sys + hose_pressure_drop(fl, lines.pump_line, f.pump)[0]
     q_return = jnp.sum(f.at + f.bt - f.mu_a - f.mu_b) + f.pav + f.relief
     p_gallery = tank_gallery(params, q_return)
+
+    def phi(p_abs: Array) -> Array:
+        return flow_potential(fl, p_abs - p_t)
+
+    phi_sys, phi_gallery, phi_a, phi_b = phi(p_sys), phi(p_gallery), phi(port_a), phi(port_b)
     metering = (
-        (p_sys - port_a) * f.pa
-        + (p_sys - port_b) * f.pb
-        + (port_a - p_gallery) * f.at
-        + (port_b - p_gallery) * f.bt
-        + (p_gallery - p_a) * f.mu_a
-        + (p_gallery - p_b) * f.mu_b
+        (phi_sys - phi_a) * f.pa
+        + (phi_sys - phi_b) * f.pb
+        + (phi_a - phi_gallery) * f.at
+        + (phi_b - phi_gallery) * f.bt
+        + (phi_gallery - phi(p_a)) * f.mu_a
+        + (phi_gallery - phi(p_b)) * f.mu_b
     )
     hoses = (
-        (p_out - p_sys) * f.pump
-        + jnp.sum((port_a - p_a) * q_a + (port_b - p_b) * q_b)
-        + (p_gallery - p_t) * q_return
+        (phi(p_out) - phi_sys) * f.pump
+        + jnp.sum((phi_a - phi(p_a)) * q_a + (phi_b - phi(p_b)) * q_b)
+        + phi_gallery * q_return
     )
     return {
         "input": f.shaft_power,
-        "pump": f.shaft_power - (p_out - p_t) * f.pump,
-        "pav": (p_sys - p_gallery) * f.pav,
-        "prv": (p_sys - p_gallery) * f.relief,
+        "pump": f.shaft_power - phi(p_out) * f.pump,
+        "pav": (phi_sys - phi_gallery) * f.pav,
+        "prv": (phi_sys - phi_gallery) * f.relief,
         "valves": jnp.sum(metering),
         "hoses": hoses,
     }
@@ -357,7 +363,8 @@ def step(
     )
     # shaft power at the new outlet pressure (the pump flow is affine in pressure: exact)
     shaft = gear_pump(params.pump, fl, speed, p_sys + f.dp_pump_line).shaft_power
-    powers = _hydraulic_powers(params, f._replace(shaft_power=shaft), p_sys, p_a, p_b)
+    mid = ((state.p_sys + p_sys) / 2, (state.p_a + p_a) / 2, (state.p_b + p_b) / 2)
+    powers = _hydraulic_powers(params, f._replace(shaft_power=shaft), *mid)
 
     # cylinders + linkage
     moved = front.advance(params, state.theta, state.omega, state.z, p_a, p_b, dt, x, jac)

@@ -6,10 +6,10 @@ inflow fills it again (Wylie & Streeter, *Fluid Transients in Systems*, 1993, se
 Bergant, Simpson & Tijsseling, J. Fluids Struct. 22, 2006, section 4.1). The oil's balance is
 ``C dp/dt = q_in - dV_chamber/dt + dV_cavity/dt``; the cavity takes its volume at constant
 pressure, so the work done opening it against tank pressure is a state function,
-``(p_t - p_v) V``, and the ledger keeps closing. Why not a smooth bulk modulus falling towards
-``p_v`` (as Hopsan and AMESim model entrained air): a chamber's pressure moves by megapascals per
-plant step, so a linearly-implicit step would jump through the soft region; the cavity holds the
-floor exactly.
+``(p_t - p_v) V`` (:func:`cavity_energy`), and the ledger keeps closing. Why not a smooth bulk
+modulus falling towards ``p_v`` (as Hopsan and AMESim model entrained air): a chamber's pressure
+moves by megapascals per plant step, so a linearly-implicit step would jump through the soft
+region; the cavity holds the floor exactly.
 """
 
 from typing import NamedTuple
@@ -18,11 +18,14 @@ from jax import Array
 from jax import numpy as jnp
 
 from excavator_env.params.types import FluidParams
+from excavator_env.plant.fluid import flow_potential
 
 
 def cavity_energy(fluid: FluidParams, volume: Array) -> Array:
-    """[J] work done opening vapour cavities of ``volume`` [m^3] against tank pressure."""
-    return jnp.sum((fluid.p_tank - fluid.p_vapour) * volume)
+    """[J] work done opening vapour cavities of ``volume`` [m^3] against tank pressure: each
+    cubic metre is oil not delivered at ``p_v``, so it is worth ``-phi(p_v)``
+    (:func:`fluid.flow_potential`; ``p_t - p_v`` to 1e-5)."""
+    return -jnp.sum(flow_potential(fluid, fluid.p_vapour - fluid.p_tank) * volume)
 
 
 class ChamberIncrements(NamedTuple):

@@ -8,6 +8,7 @@ from jax import Array
 from jax import numpy as jnp
 
 from excavator_env.params.types import CylinderParams, FluidParams, LuGreParams
+from excavator_env.plant.fluid import flow_potential
 from excavator_env.plant.smooth import smooth_relu
 
 _END_STOP_WIDTH = 1e-4  # [m] corner of the contact law; far below any stroke, well above zero
@@ -27,10 +28,13 @@ def piston_force(cyl: CylinderParams, fluid: FluidParams, p_a: Array, p_b: Array
 def leakage(
     cyl: CylinderParams, fluid: FluidParams, p_a: Array, p_b: Array
 ) -> tuple[Array, Array, Array]:
-    """Laminar leakage A->B and B->ambient [m^3/s], and their loss power [W]."""
+    """Laminar leakage A->B and B->ambient [m^3/s], and their loss power [W] (the oil's
+    :func:`fluid.flow_potential` dropped across each gap)."""
     q_ab = cyl.leak_internal * (p_a - p_b)
     q_b_out = cyl.leak_external * (p_b - fluid.p_tank)
-    loss = q_ab * (p_a - p_b) + q_b_out * (p_b - fluid.p_tank)
+    phi_a = flow_potential(fluid, p_a - fluid.p_tank)
+    phi_b = flow_potential(fluid, p_b - fluid.p_tank)
+    loss = q_ab * (phi_a - phi_b) + q_b_out * phi_b
     return q_ab, q_b_out, loss
 
 

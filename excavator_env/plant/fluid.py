@@ -42,7 +42,31 @@ def capacitance(fluid: FluidParams, volume: Array) -> Array:
     return volume / fluid.bulk_modulus
 
 
+def flow_potential(fluid: FluidParams, p_gauge: Array) -> Array:
+    """[J/m^3] energy a unit volume of oil carries through a port at ``p_gauge`` [Pa, gauge]:
+    ``phi = beta expm1(p_g / beta) = p_g + p_g^2 / (2 beta) + ...``, the flow work plus the
+    compression energy the oil brings with it.
+
+    Why not ``p_g`` alone: the balance ``C dp/dt = q - dV/dt`` (:func:`capacitance`) with a port
+    flux ``p_g q`` and stored energy ``C p_g^2 / 2`` misses ``p_g^2 / 2 dC/dt`` whenever a piston
+    moves, ``p_g / 2 beta`` of its power. A flux ``phi q`` with stored energy ``C Psi``
+    (:func:`compression_energy`) closes for any ``C = V / beta + C_wall`` only if ``Psi' = phi``
+    and ``phi' - 1 = phi / beta``; the solution is ``phi`` above, the enthalpy flux of a liquid of
+    constant bulk modulus (seeds 000/001 eq. 1 define ``beta = rho dp/drho``; constant, it gives
+    ``rho = rho_0 exp(p / beta)``). docs/model.md derives it.
+    """
+    return fluid.bulk_modulus * jnp.expm1(p_gauge / fluid.bulk_modulus)
+
+
 def compression_energy(fluid: FluidParams, capacity: Array, p_abs: Array) -> Array:
-    """[J] elastic energy ``C p_g^2 / 2`` of a node of capacitance ``C`` [m^3/Pa] (p_g gauge)."""
+    """[J] elastic energy ``C Psi(p_g)`` of a node of capacitance ``C`` [m^3/Pa] (p_g gauge), with
+    ``Psi = beta^2 (expm1(u) - u) = p_g^2 / 2 (1 + u/3 + ...)``, ``u = p_g / beta``: the energy
+    pair of :func:`flow_potential`, ``Psi' = phi``.
+
+    The series to ``u^4`` (its first dropped term is ``u^5 / 2520``, 1e-11 at 40 MPa) because
+    ``expm1(u) - u`` cancels in float32 at the pressures of a standby.
+    """
     p_gauge = p_abs - fluid.p_tank
-    return 0.5 * capacity * p_gauge * p_gauge
+    u = p_gauge / fluid.bulk_modulus
+    series = 1.0 + u * (1.0 / 3.0 + u * (1.0 / 12.0 + u * (1.0 / 60.0 + u / 360.0)))
+    return 0.5 * capacity * p_gauge * p_gauge * series
