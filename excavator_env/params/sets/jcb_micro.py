@@ -43,9 +43,9 @@ RPM = 2.0 * np.pi / 60.0  # [rad/s] per r/min
 
 # Calibrated vector (experiments/calibrate_jcb_micro.py, target seed 004 Table 5, digging cycle)
 CALIBRATED = {
-    "pump.drag_share": 0.369002,  # [-]
-    "drive.speed_nominal": 111.949,  # [rad/s] (1069 r/min)
-    "fluid.temperature": 294.902,  # [K]
+    "pump.drag_share": 0.371297,  # [-]
+    "drive.speed_nominal": 111.851,  # [rad/s] (1068 r/min)
+    "fluid.temperature": 294.852,  # [K]
 }
 
 
