@@ -2,13 +2,16 @@
 
 ``kind`` says what a strategy is in a comparison: a ``baseline`` (the fixed names of DESIGN.md:
 machines as they are built), a ``reference`` (a law that frames the comparison but is not a
-product, here :mod:`controllers.flow_matching`). The ``ideal_bound`` is not simulated at all: it
-is computed from the cycle by :mod:`baselines.ideal_bound` and reported with ``"kind": "bound"``.
+product: :mod:`controllers.flow_matching`, and the tuned constants of :mod:`baselines.tuned`,
+each a baseline with one setting at its best constant under the tracking budget). The
+``ideal_bound`` is not simulated at all: it is computed from the cycle by
+:mod:`baselines.ideal_bound` and reported with ``"kind": "bound"``.
 """
 
 from dataclasses import dataclass
 from types import ModuleType
 
+from baselines.tuned import DRIVE_SPEED, LS_MARGIN, PID_MARGIN, TunedSetting
 from controllers import flow_matching, pump_margin
 
 
@@ -21,6 +24,8 @@ class Strategy:
     kind: str  # "baseline" or "reference"
     description: str
     pump_law: ModuleType | None = None  # init/update module that commands the displacement
+    tuned: TunedSetting | None = None  # the setting a tuned constant moves (baselines.tuned)
+    tunes: str | None = None  # the baseline whose setting it moves
 
 
 STRATEGIES: dict[str, Strategy] = {
@@ -53,6 +58,34 @@ STRATEGIES: dict[str, Strategy] = {
         description="electro-hydraulic pump commanded from the operator's flow demand, no margin "
         "loop, an over-supply limiter (controllers/flow_matching.py)",
         pump_law=flow_matching,
+    ),
+    "tuned_load_sensing": Strategy(
+        name="tuned_load_sensing",
+        circuit="load_sensing",
+        kind="reference",
+        description="classic_load_sensing with the LS pump's margin spring at its best constant "
+        "under the tracking budget, tuned on jcmas_digging (baselines/tuned.py)",
+        tuned=LS_MARGIN,
+        tunes="classic_load_sensing",
+    ),
+    "tuned_pump_margin_pid": Strategy(
+        name="tuned_pump_margin_pid",
+        circuit="electro_hydraulic",
+        kind="reference",
+        description="pump_margin_pid with its margin set point at its best constant under the "
+        "tracking budget, tuned on jcmas_digging (baselines/tuned.py)",
+        pump_law=pump_margin,
+        tuned=PID_MARGIN,
+        tunes="pump_margin_pid",
+    ),
+    "tuned_drive_speed": Strategy(
+        name="tuned_drive_speed",
+        circuit="open_centre",
+        kind="reference",
+        description="fixed_pump_open_centre with the drive speed at its best constant under the "
+        "tracking budget, tuned on jcmas_digging (baselines/tuned.py)",
+        tuned=DRIVE_SPEED,
+        tunes="fixed_pump_open_centre",
     ),
 }
 BASELINES = tuple(name for name, s in STRATEGIES.items() if s.kind == "baseline")

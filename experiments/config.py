@@ -165,7 +165,7 @@ class BenchmarkConfig(BaseModel):
     strategies: list[str] = Field(
         default_factory=lambda: [
             "fixed_pump_open_centre", "classic_load_sensing", "pump_margin_pid", "flow_matching",
-            "ideal_bound",
+            "tuned_drive_speed", "tuned_load_sensing", "tuned_pump_margin_pid", "ideal_bound",
         ],
         min_length=1,
     )  # fmt: skip

@@ -17,6 +17,7 @@ from jax import numpy as jnp
 
 import excavator_env
 from baselines import STRATEGIES
+from baselines.tuned import TUNED_ON, Controls, load_tuned, within_budget
 from controllers import operator
 from excavator_env.circuits import get_circuit
 from excavator_env.cycles import (
@@ -97,15 +98,20 @@ def tracking_inputs(config: RunConfig) -> TrackingInputs:
     machine = build_machine(config)
     cycle = get_cycle(config.cycle, machine, config.integrator.control_dt)
     pump_law, pump_params = pump_controller(config, machine)
+    controls = Controls(machine, pump_params, jnp.asarray(machine.drive.speed_nominal))
+    setting = STRATEGIES[config.strategy].tuned
+    if setting is not None:  # the operator and the cycle stay the machine's as built
+        tuned = load_tuned(config.strategy, config.machine.name)
+        controls = setting.apply(controls, tuned.value)
     return TrackingInputs(
         circuit=get_circuit(config.circuit),
         pump_law=pump_law,
         cycle=cycle,
-        machine=machine,
+        machine=controls.machine,
         operator=operator_params(config, machine),
         theta0=jnp.asarray(inverse_kinematics(machine.linkage, cycle.waypoints[0])),
-        speed=jnp.asarray(machine.drive.speed_nominal),
-        pump_params=pump_params,
+        speed=controls.speed,
+        pump_params=controls.pump_params,
     )
 
 
@@ -181,9 +187,10 @@ def tracking_of(x: np.ndarray, x_ref: np.ndarray, stroke: np.ndarray) -> dict:
 def result_record(run: Run, config_sha256: str) -> dict:
     """The ``excavator-gym/result/v1`` record of a run."""
     cfg = run.config
-    return {
+    strategy = STRATEGIES[cfg.strategy]
+    record = {
         "schema": RESULT_SCHEMA,
-        "kind": STRATEGIES[cfg.strategy].kind,
+        "kind": strategy.kind,
         "machine": cfg.machine.name,
         "circuit": cfg.circuit,
         "strategy": cfg.strategy,
@@ -198,6 +205,14 @@ def result_record(run: Run, config_sha256: str) -> dict:
         "config_sha256": config_sha256,
         "versions": versions(),
     }
+    if record["tracking"] is not None:
+        record["within_tracking_budget"] = within_budget(record["tracking"])
+    if strategy.tuned is not None:
+        tuned = load_tuned(cfg.strategy, cfg.machine.name)
+        record["tuned"] = {"setting": strategy.tuned.key, "unit": strategy.tuned.unit,
+                           "value": tuned.value, "on_floor": tuned.on_floor,
+                           "tuned_on": TUNED_ON}  # fmt: skip
+    return record
 
 
 def versions() -> dict[str, str]:

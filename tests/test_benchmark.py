@@ -9,7 +9,8 @@ import sys
 
 import pytest
 
-from baselines import BASELINES, BOUND
+from baselines import BASELINES, BOUND, STRATEGIES
+from baselines.tuned import TUNED_FILE, TUNED_ON
 from experiments.benchmark import run_benchmark, write_benchmark
 from experiments.config import BenchmarkConfig, load_config
 from experiments.report import write_report
@@ -37,7 +38,7 @@ def _case(records, machine, cycle, strategy):
 def test_the_default_benchmark_covers_every_strategy_machine_and_cycle(benchmark):
     _, records, _ = benchmark
     cases = {(r["machine"], r["cycle"], r["strategy"]) for r in records}
-    assert len(cases) == len(records) == 2 * 2 * 5
+    assert len(cases) == len(records) == 2 * 2 * 8
     assert set(BASELINES) <= {r["strategy"] for r in records}
     assert {r["kind"] for r in records} == {"baseline", "reference", "bound"}
 
@@ -49,6 +50,32 @@ def test_every_run_tracks_within_the_bound_and_closes_its_ledger(benchmark):
         assert r["tracking"]["rms_share_of_stroke"] <= TRACKING_RMS, name
         assert r["tracking"]["max_share_of_stroke"] <= TRACKING_MAX, name
         assert abs(r["energy_J"]["residual"]) < LEDGER_CLOSURE * r["energy_J"]["input"], name
+
+
+# [-] of input: the tuning ran 40 settings in one batch, the benchmark two cycles in another;
+# batched float32 rollouts agree to about 1e-5 (tests/envs: batched == looped)
+REPLAY_RTOL = 1e-4
+
+
+def test_each_tuned_constant_replays_its_tuning_and_beats_its_baseline(benchmark):
+    """On digging, a tuned row is its search's best point (same input, within the budget) and
+    spends no more than its baseline wherever the baseline tracks within the budget too."""
+    config, records, _ = benchmark
+    shipped = json.loads(TUNED_FILE.read_text())["strategies"]
+    for name, strategy in STRATEGIES.items():
+        if strategy.tuned is None:
+            continue
+        for machine in config.machines:
+            tuned = _case(records, machine, TUNED_ON, name)
+            entry = shipped[name][machine]
+            assert tuned["tuned"]["value"] == entry["value"]
+            assert tuned["within_tracking_budget"], (name, machine, tuned["tracking"])
+            assert tuned["energy_J"]["input"] == pytest.approx(
+                entry["digging"]["input_J"], rel=REPLAY_RTOL
+            ), (name, machine)
+            baseline = _case(records, machine, TUNED_ON, strategy.tunes)
+            if baseline["within_tracking_budget"]:
+                assert tuned["energy_J"]["input"] <= baseline["energy_J"]["input"], (name, machine)
 
 
 def test_open_centre_takes_more_input_than_load_sensing(benchmark):

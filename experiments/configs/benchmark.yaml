@@ -1,5 +1,6 @@
-# The default benchmark (`excavator-gym benchmark`): every baseline, the flow-matching reference
-# and the ideal bound, on both machines and both JCMAS cycles. Schema: experiments/config.py
+# The default benchmark (`excavator-gym benchmark`): every baseline, the flow-matching reference,
+# the tuned constants (tuned on digging, replayed on levelling: baselines/tuned.py) and the ideal
+# bound, on both machines and both JCMAS cycles. Schema: experiments/config.py
 # (BenchmarkConfig); unknown keys are errors.
 machines: [jcb_micro, casoli_9t]
 strategies:
@@ -7,6 +8,9 @@ strategies:
   - classic_load_sensing     # baseline: hydromechanical LS pump, flow-sharing block
   - pump_margin_pid          # baseline: EH pump, PID on the measured margin
   - flow_matching            # reference: EH pump from the operator's flow demand
+  - tuned_drive_speed        # reference: open centre at its best constant drive speed
+  - tuned_load_sensing       # reference: LS pump at its best constant margin spring
+  - tuned_pump_margin_pid    # reference: the PID at its best constant margin set point
   - ideal_bound              # bound: gross positive actuator work, lossless supply
 cycles: [jcmas_digging, jcmas_levelling]
 integrator:

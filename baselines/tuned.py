@@ -1,0 +1,191 @@
+"""Tuned constants: the best constant of one setting of a baseline, under the tracking budget.
+
+A tuned constant is the simple alternative a learned law must beat on the same channel (issue
+14): the baseline's own law with one setting moved to the value that spends the least input on
+``jcmas_digging`` while the operator still tracks within :data:`TRACKING_BUDGET`. It is tuned on
+digging only and replayed unchanged on levelling. The values are data,
+``baselines/tuned_constants.json``, written by ``experiments/tune_constants.py``, which records
+the plant fingerprint they were tuned on (:func:`excavator_env.fingerprint.code_fingerprint`).
+
+The operator and the cycle stay those of the machine as built: only the tuned setting moves, so
+the comparison holds the person at the levers fixed.
+"""
+
+import json
+import warnings
+from dataclasses import dataclass
+from functools import cache
+from pathlib import Path
+from typing import NamedTuple
+
+import equinox as eqx
+from jax import Array
+from jax import numpy as jnp
+
+from excavator_env.fingerprint import code_fingerprint
+from excavator_env.params.types import MachineParams
+
+MPA = 1.0e6
+RPM = 2.0 * jnp.pi / 60.0
+TUNED_FILE = Path(__file__).parent / "tuned_constants.json"
+TUNED_SCHEMA = "excavator-gym/tuned-constants/v1"
+TUNED_ON = "jcmas_digging"  # levelling is never tuned on
+
+
+class TrackingBudget(NamedTuple):
+    """Worst-actuator stroke error allowed to every tuned, learned and oracle row (issue 14)."""
+
+    rms_share_of_stroke: float
+    max_share_of_stroke: float
+
+
+# tighter than DESIGN.md's 3 % / 10 % acceptance for the baselines, so that a saving cannot come
+# from letting the operator fall behind the cycle
+TRACKING_BUDGET = TrackingBudget(rms_share_of_stroke=0.02, max_share_of_stroke=0.08)
+
+
+def within_budget(tracking: dict, budget: TrackingBudget = TRACKING_BUDGET) -> bool:
+    """Whether a result record's ``tracking`` (worst actuator, shares of stroke) is within."""
+    return (
+        tracking["rms_share_of_stroke"] <= budget.rms_share_of_stroke
+        and tracking["max_share_of_stroke"] <= budget.max_share_of_stroke
+    )
+
+
+SETTING_KEYS = ("ls.regulator.margin", "pump_law.margin", "drive.speed")
+
+
+class Controls(NamedTuple):
+    """What one tracking run is driven by: the plant's params, the pump law's params and the
+    drive speed command [rad/s]. A tuned setting replaces one of them."""
+
+    machine: MachineParams
+    pump_params: object
+    speed: Array
+
+
+@dataclass(frozen=True)
+class Range:
+    """[unit of the setting] the physical range searched, with its source."""
+
+    lower: float
+    upper: float
+    source: str
+
+
+@dataclass(frozen=True, eq=False)  # hashed by identity: a static argument of the tuning program
+class TunedSetting:
+    """One setting of a baseline that a tuned constant moves.
+
+    ``key`` names it (``ls.regulator.margin``: the LS pump's FC spring; ``pump_law.margin``:
+    the PID's set point; ``drive.speed``: the open-centre drive speed command), ``unit`` its SI
+    unit, ``ranges`` the range searched per machine.
+    """
+
+    key: str
+    unit: str
+    ranges: dict[str, Range]
+
+    def read(self, controls: Controls) -> float:
+        """The setting's value in ``controls`` (the baseline's own, before tuning)."""
+        if self.key == "ls.regulator.margin":
+            return float(controls.machine.ls.regulator.margin)
+        if self.key == "pump_law.margin":
+            return float(controls.pump_params.margin)
+        if self.key == "drive.speed":
+            return float(controls.speed)
+        raise ValueError(f"tuned setting {self.key!r}: expected one of {sorted(SETTING_KEYS)}")
+
+    def apply(self, controls: Controls, value: float | Array) -> Controls:
+        """``controls`` with this setting at ``value`` (traceable: the tuning script vmaps it; a
+        Python float keeps the leaf's type, so the benchmark reuses the baseline's program)."""
+        if self.key == "ls.regulator.margin":
+            machine = eqx.tree_at(lambda m: m.ls.regulator.margin, controls.machine, value)
+            return controls._replace(machine=machine)
+        if self.key == "pump_law.margin":
+            pump_params = eqx.tree_at(lambda p: p.margin, controls.pump_params, value)
+            return controls._replace(pump_params=pump_params)
+        if self.key == "drive.speed":
+            return controls._replace(speed=jnp.asarray(value))
+        raise ValueError(f"tuned setting {self.key!r}: expected one of {sorted(SETTING_KEYS)}")
+
+
+_LS_SPRING = (
+    "[estimate] a hydromechanical FC spring is reset by its adjusting screw around the seeds' "
+    "15-20 bar margin (physics.md's parameter table, [S:000, S:001]): from 1.0 MPa to 3.0 MPa"
+)
+_PID_SET_POINT = (
+    "[estimate] a software set point: from 0.5 MPa, where tracking has long collapsed (issue 14 "
+    "measured the cliff at 1.2-1.3 MPa on jcb_micro), to 3.0 MPa, above the seeds' 2 MPa"
+)
+
+# the settings of the three tuned constants, with their ranges per machine
+LS_MARGIN = TunedSetting(
+    key="ls.regulator.margin",
+    unit="Pa",
+    ranges={m: Range(1.0 * MPA, 3.0 * MPA, _LS_SPRING) for m in ("jcb_micro", "casoli_9t")},
+)
+PID_MARGIN = TunedSetting(
+    key="pump_law.margin",
+    unit="Pa",
+    ranges={m: Range(0.5 * MPA, 3.0 * MPA, _PID_SET_POINT) for m in ("jcb_micro", "casoli_9t")},
+)
+DRIVE_SPEED = TunedSetting(
+    key="drive.speed",
+    unit="rad/s",
+    ranges={
+        # the machines' drive ranges (params/sets: drive.speed_min, speed_max)
+        "jcb_micro": Range(
+            1000.0 * float(RPM), 3000.0 * float(RPM),
+            "[estimate] the 10 kW electric motor's commanded range: 1000 r/min, the lower end "
+            "of a commanded speed, to its 3000 r/min [S:004] (params/sets/jcb_micro.py)",
+        ),
+        "casoli_9t": Range(
+            1000.0 * float(RPM), 2200.0 * float(RPM),
+            "the diesel engine: 1000 r/min, the lowest speed of the field tests [S:002], to its "
+            "rated 2200 r/min [S:001] (params/sets/casoli_9t.py)",
+        ),
+    },
+)  # fmt: skip
+
+
+class TunedConstant(NamedTuple):
+    """A shipped tuned value and what it was tuned on."""
+
+    value: float  # [unit of the setting]
+    on_floor: bool  # the value is the range's lower end: the hardware allows no less
+    fingerprint: str  # the plant it was tuned on
+
+
+def load_tuned(strategy: str, machine_name: str, path: Path = TUNED_FILE) -> TunedConstant:
+    """The shipped tuned value of ``strategy`` on ``machine_name``; a clear error when the file,
+    the strategy or the machine is missing or the file is not a tuned-constants file."""
+    try:
+        data = json.loads(Path(path).read_text())
+    except FileNotFoundError as err:
+        raise FileNotFoundError(
+            f"{path}: no tuned constants; run experiments/tune_constants.py --out {path}"
+        ) from err
+    except json.JSONDecodeError as err:
+        raise ValueError(f"{path}: not valid JSON ({err})") from err
+    if data.get("schema") != TUNED_SCHEMA:
+        raise ValueError(f"{path}: schema {data.get('schema')!r}, expected {TUNED_SCHEMA!r}")
+    try:
+        entry = data["strategies"][strategy][machine_name]
+    except KeyError as err:
+        raise KeyError(
+            f"{path}: no tuned value of {strategy!r} on {machine_name!r}; rerun "
+            "experiments/tune_constants.py"
+        ) from err
+    if data["fingerprint"] != _current_fingerprint():
+        warnings.warn(
+            f"{path}: tuned on plant {data['fingerprint']}, this plant is "
+            f"{_current_fingerprint()}; rerun experiments/tune_constants.py --out {path}",
+            stacklevel=2,
+        )
+    return TunedConstant(float(entry["value"]), bool(entry["on_floor"]), data["fingerprint"])
+
+
+@cache
+def _current_fingerprint() -> str:
+    return code_fingerprint()

@@ -1,0 +1,81 @@
+"""The shipped tuned constants (baselines/tuned.py): made on this plant, consistent with their
+own search, and loaded with named errors; the plant fingerprint that guards them."""
+
+import json
+import sys
+import textwrap
+
+import pytest
+
+from baselines import STRATEGIES
+from baselines.tuned import TRACKING_BUDGET, TUNED_FILE, TUNED_SCHEMA, load_tuned, within_budget
+from excavator_env.fingerprint import code_fingerprint
+from experiments.tune_constants import TUNED
+
+
+@pytest.fixture(scope="module")
+def shipped():
+    return json.loads(TUNED_FILE.read_text())
+
+
+def test_the_tuned_constants_were_made_on_this_plant(shipped):
+    """Any change to the plant, its parameters, the cycles or the controllers changes the
+    fingerprint: the tuned constants must then be tuned again."""
+    assert shipped["fingerprint"] == code_fingerprint(), (
+        f"{TUNED_FILE} was tuned on plant {shipped['fingerprint']}, this plant is "
+        f"{code_fingerprint()}: run python experiments/tune_constants.py --out {TUNED_FILE}"
+    )
+
+
+def test_every_tuned_value_is_the_best_of_its_family_within_the_budget(shipped):
+    assert shipped["budget"] == TRACKING_BUDGET._asdict()
+    for strategy in TUNED:
+        for machine_name, entry in shipped["strategies"][strategy].items():
+            name = f"{strategy} on {machine_name}"
+            span = STRATEGIES[strategy].tuned.ranges[machine_name]
+            assert span.lower <= entry["value"] <= span.upper, name
+            assert entry["on_floor"] == (entry["value"] == pytest.approx(span.lower)), name
+            feasible = [r for r in entry["family"] if within_budget(r)]
+            best = min(feasible, key=lambda r: r["input_J"])
+            assert best["value"] == entry["value"], name
+            # the baseline's own setting was a candidate: the tuned constant is never worse
+            (own,) = [r for r in entry["family"] if r["value"] == entry["baseline_value"]]
+            if within_budget(own):
+                assert best["input_J"] <= own["input_J"], name
+
+
+def test_the_fingerprint_ignores_docstrings_and_comments_but_not_code(tmp_path, monkeypatch):
+    package = tmp_path / "fingerprinted"
+    package.mkdir()
+    (package / "__init__.py").write_text("")
+    module = package / "law.py"
+    monkeypatch.syspath_prepend(str(tmp_path))
+
+    def fingerprint(source: str) -> str:
+        module.write_text(textwrap.dedent(source))
+        sys.modules.pop("fingerprinted", None)
+        return code_fingerprint(("fingerprinted",))
+
+    plain = fingerprint("def gain(x):\n    return 2.0 * x\n")
+    described = fingerprint('def gain(x):\n    """Twice x."""\n    # why: a comment\n'
+                            "    return 2.0 * x  # [-]\n")  # fmt: skip
+    changed = fingerprint("def gain(x):\n    return 2.5 * x\n")
+    assert plain == described
+    assert plain != changed
+
+
+def test_load_tuned_names_what_is_missing_or_broken(tmp_path):
+    with pytest.raises(FileNotFoundError, match=r"tune_constants\.py"):
+        load_tuned("tuned_load_sensing", "jcb_micro", tmp_path / "absent.json")
+    corrupt = tmp_path / "corrupt.json"
+    corrupt.write_text("{not json")
+    with pytest.raises(ValueError, match="not valid JSON"):
+        load_tuned("tuned_load_sensing", "jcb_micro", corrupt)
+    other = tmp_path / "other.json"
+    other.write_text(json.dumps({"schema": "something/else"}))
+    with pytest.raises(ValueError, match=TUNED_SCHEMA):
+        load_tuned("tuned_load_sensing", "jcb_micro", other)
+    empty = tmp_path / "empty.json"
+    empty.write_text(json.dumps({"schema": TUNED_SCHEMA, "fingerprint": "0", "strategies": {}}))
+    with pytest.raises(KeyError, match="'tuned_load_sensing' on 'jcb_micro'"):
+        load_tuned("tuned_load_sensing", "jcb_micro", empty)
