@@ -25,13 +25,19 @@ from tqdm import tqdm
 import excavator_env
 from baselines import BOUND
 from baselines.ideal_bound import ideal_bound
+from baselines.tuned import TRACKING_BUDGET, TUNED_FILE, TUNED_ON
 from excavator_env.energy import LEDGER_KEYS, SHARE_KEYS
 from excavator_env.envs.core import reward_params, reward_terms
 from excavator_env.integrate import n_substeps
 from excavator_env.params import get_machine
 from excavator_env.rollout import simulate_cycle
 from experiments.config import BenchmarkConfig, RunConfig, dump_config
-from experiments.plots import plot_loss_breakdown, plot_power_panels, plot_sankey
+from experiments.plots import (
+    plot_energy_tracking,
+    plot_loss_breakdown,
+    plot_power_panels,
+    plot_sankey,
+)
 from experiments.simulate import (
     RESULT_SCHEMA,
     Run,
@@ -231,6 +237,15 @@ def versions_manifest(config: BenchmarkConfig) -> dict:
     }
 
 
+def _tuned_families(case: list[dict], cycle: str) -> dict[str, list[dict]]:
+    """The searched family of each tuned record of ``case``, on the cycle it was tuned on."""
+    if cycle != TUNED_ON:
+        return {}
+    shipped = json.loads(TUNED_FILE.read_text())["strategies"]
+    return {r["strategy"]: shipped[r["strategy"]][r["machine"]]["family"]
+            for r in case if "tuned" in r}  # fmt: skip
+
+
 def write_benchmark(
     config: BenchmarkConfig, records: list[dict], runs: list[Run], out_dir: str
 ) -> None:
@@ -267,3 +282,8 @@ def write_benchmark(
                 and r["seed"] == config.seeds[0] and r["kind"] != "bound"]  # fmt: skip
         plot_sankey(case, os.path.join(out_dir, f"sankey_{machine}_{cycle}.png"),
                     f"{machine} / {cycle}: energy flow")  # fmt: skip
+        plot_energy_tracking(
+            case, _tuned_families(case, cycle), TRACKING_BUDGET.rms_share_of_stroke,
+            os.path.join(out_dir, f"energy_tracking_{machine}_{cycle}.png"),
+            f"{machine} / {cycle}: input against tracking",
+        )  # fmt: skip

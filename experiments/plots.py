@@ -1,4 +1,5 @@
-"""Plots of a run: the power distribution over time (like seed 004 Fig. 6)."""
+"""Plots of a run: the power distribution over time (like seed 004 Fig. 6), and of a benchmark:
+loss breakdowns, Sankey diagrams, input energy against tracking."""
 
 import logging
 
@@ -192,4 +193,33 @@ def plot_sankey(records: list[dict], path: str, title: str) -> None:
     fig.suptitle(title)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_energy_tracking(
+    records: list[dict], families: dict[str, list[dict]], budget_rms: float, path: str,
+    title: str,
+) -> None:  # fmt: skip
+    """Input energy [kJ] against the worst actuator's tracking RMS [% of stroke]: each record as
+    a point (marker by ``kind``), each tuned setting's family of constants as a curve (rows with
+    ``input_J`` and ``rms_share_of_stroke``), the tracking budget as a vertical line."""
+    markers = {"baseline": "o", "reference": "s", "learned": "^", "oracle": "*"}
+    fig, ax = plt.subplots(figsize=(8, 5))
+    for name, rows in families.items():
+        rms = [100 * r["rms_share_of_stroke"] for r in rows]
+        ax.plot(rms, [r["input_J"] / 1e3 for r in rows], "-", lw=1, alpha=0.6,
+                label=f"{name}: every constant")  # fmt: skip
+    for r in records:
+        rms, energy = 100 * r["tracking"]["rms_share_of_stroke"], r["energy_J"]["input"] / 1e3
+        ax.plot(rms, energy, markers.get(r["kind"], "x"), ms=7,
+                label=f"{r['strategy']} ({r['kind']})")  # fmt: skip
+    ax.axvline(100 * budget_rms, color="0.3", ls="--", lw=1, label="tracking budget")
+    ax.set_xscale("log")
+    ax.set_xlabel("worst actuator's tracking RMS [% of stroke]")
+    ax.set_ylabel("input energy [kJ]")
+    ax.set_title(title)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7, loc="upper right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
     plt.close(fig)

@@ -125,6 +125,7 @@ def test_the_run_directory_and_its_report(benchmark, tmp_path):
     assert "loss_breakdown.png" in images
     assert len([n for n in images if n.startswith("power_")]) == 4
     assert len([n for n in images if n.startswith("sankey_")]) == 4
+    assert len([n for n in images if n.startswith("energy_tracking_")]) == 4
     csv_lines = (tmp_path / "results.csv").read_text().strip().splitlines()
     assert len(csv_lines) == 1 + len(records)
 
