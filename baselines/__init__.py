@@ -59,35 +59,29 @@ STRATEGIES: dict[str, Strategy] = {
         "loop, an over-supply limiter (controllers/flow_matching.py)",
         pump_law=flow_matching,
     ),
-    "tuned_load_sensing": Strategy(
-        name="tuned_load_sensing",
-        circuit="load_sensing",
-        kind="reference",
-        description="classic_load_sensing with the LS pump's margin spring at its best constant "
-        "under the tracking budget, tuned on jcmas_digging (baselines/tuned.py)",
-        tuned=LS_MARGIN,
-        tunes="classic_load_sensing",
-    ),
-    "tuned_pump_margin_pid": Strategy(
-        name="tuned_pump_margin_pid",
-        circuit="electro_hydraulic",
-        kind="reference",
-        description="pump_margin_pid with its margin set point at its best constant under the "
-        "tracking budget, tuned on jcmas_digging (baselines/tuned.py)",
-        pump_law=pump_margin,
-        tuned=PID_MARGIN,
-        tunes="pump_margin_pid",
-    ),
-    "tuned_drive_speed": Strategy(
-        name="tuned_drive_speed",
-        circuit="open_centre",
-        kind="reference",
-        description="fixed_pump_open_centre with the drive speed at its best constant under the "
-        "tracking budget, tuned on jcmas_digging (baselines/tuned.py)",
-        tuned=DRIVE_SPEED,
-        tunes="fixed_pump_open_centre",
-    ),
 }
+
+
+def _tuned(name: str, base: str, setting: TunedSetting, what: str) -> Strategy:
+    """The baseline ``base`` with ``setting`` (``what`` it moves) at its tuned constant."""
+    b = STRATEGIES[base]
+    return Strategy(
+        name=name, circuit=b.circuit, kind="reference",
+        description=f"{base} with {what} at its best constant under the tracking budget, tuned "
+        "on jcmas_digging (baselines/tuned.py)",
+        pump_law=b.pump_law, tuned=setting, tunes=base,
+    )  # fmt: skip
+
+
+STRATEGIES |= {
+    s.name: s
+    for s in (
+        _tuned("tuned_load_sensing", "classic_load_sensing", LS_MARGIN,
+               "the LS pump's margin spring"),
+        _tuned("tuned_pump_margin_pid", "pump_margin_pid", PID_MARGIN, "its margin set point"),
+        _tuned("tuned_drive_speed", "fixed_pump_open_centre", DRIVE_SPEED, "the drive speed"),
+    )
+}  # fmt: skip
 BASELINES = tuple(name for name, s in STRATEGIES.items() if s.kind == "baseline")
 BOUND = "ideal_bound"  # lossless supply of each actuator's gross positive work
 DEFAULT_STRATEGY = {

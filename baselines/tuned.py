@@ -13,6 +13,7 @@ the comparison holds the person at the levers fixed.
 
 import json
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
@@ -23,10 +24,10 @@ from jax import Array
 from jax import numpy as jnp
 
 from excavator_env.fingerprint import code_fingerprint
+from excavator_env.params import get_machine
 from excavator_env.params.types import MachineParams
 
-MPA = 1.0e6
-RPM = 2.0 * jnp.pi / 60.0
+MPA = 1.0e6  # [Pa]
 TUNED_FILE = Path(__file__).parent / "tuned_constants.json"
 TUNED_SCHEMA = "excavator-gym/tuned-constants/v1"
 TUNED_ON = "jcmas_digging"  # levelling is never tuned on
@@ -79,12 +80,12 @@ class TunedSetting:
 
     ``key`` names it (``ls.regulator.margin``: the LS pump's FC spring; ``pump_law.margin``:
     the PID's set point; ``drive.speed``: the open-centre drive speed command), ``unit`` its SI
-    unit, ``ranges`` the range searched per machine.
+    unit, ``range_of`` the range searched on a machine (by name).
     """
 
     key: str
     unit: str
-    ranges: dict[str, Range]
+    range_of: Callable[[str], Range]
 
     def read(self, controls: Controls) -> float:
         """The setting's value in ``controls`` (the baseline's own, before tuning)."""
@@ -119,34 +120,28 @@ _PID_SET_POINT = (
     "measured the cliff at 1.2-1.3 MPa on jcb_micro), to 3.0 MPa, above the seeds' 2 MPa"
 )
 
+
+def _drive_range(machine_name: str) -> Range:
+    """The machine's own drive range, read where each end is sourced."""
+    drive = get_machine(machine_name).drive
+    return Range(
+        float(drive.speed_min), float(drive.speed_max),
+        f"the drive's range, drive.speed_min to speed_max (params/sets/{machine_name}.py, each "
+        "end with its source: jcb_micro's electric motor [estimate; S:004], casoli_9t's engine "
+        "[S:002, S:001])",
+    )  # fmt: skip
+
+
 # the settings of the three tuned constants, with their ranges per machine
 LS_MARGIN = TunedSetting(
-    key="ls.regulator.margin",
-    unit="Pa",
-    ranges={m: Range(1.0 * MPA, 3.0 * MPA, _LS_SPRING) for m in ("jcb_micro", "casoli_9t")},
-)
-PID_MARGIN = TunedSetting(
-    key="pump_law.margin",
-    unit="Pa",
-    ranges={m: Range(0.5 * MPA, 3.0 * MPA, _PID_SET_POINT) for m in ("jcb_micro", "casoli_9t")},
-)
-DRIVE_SPEED = TunedSetting(
-    key="drive.speed",
-    unit="rad/s",
-    ranges={
-        # the machines' drive ranges (params/sets: drive.speed_min, speed_max)
-        "jcb_micro": Range(
-            1000.0 * float(RPM), 3000.0 * float(RPM),
-            "[estimate] the 10 kW electric motor's commanded range: 1000 r/min, the lower end "
-            "of a commanded speed, to its 3000 r/min [S:004] (params/sets/jcb_micro.py)",
-        ),
-        "casoli_9t": Range(
-            1000.0 * float(RPM), 2200.0 * float(RPM),
-            "the diesel engine: 1000 r/min, the lowest speed of the field tests [S:002], to its "
-            "rated 2200 r/min [S:001] (params/sets/casoli_9t.py)",
-        ),
-    },
+    key="ls.regulator.margin", unit="Pa",
+    range_of=lambda _machine: Range(1.0 * MPA, 3.0 * MPA, _LS_SPRING),
 )  # fmt: skip
+PID_MARGIN = TunedSetting(
+    key="pump_law.margin", unit="Pa",
+    range_of=lambda _machine: Range(0.5 * MPA, 3.0 * MPA, _PID_SET_POINT),
+)  # fmt: skip
+DRIVE_SPEED = TunedSetting(key="drive.speed", unit="rad/s", range_of=_drive_range)
 
 
 class TunedConstant(NamedTuple):
@@ -157,9 +152,9 @@ class TunedConstant(NamedTuple):
     fingerprint: str  # the plant it was tuned on
 
 
-def load_tuned(strategy: str, machine_name: str, path: Path = TUNED_FILE) -> TunedConstant:
-    """The shipped tuned value of ``strategy`` on ``machine_name``; a clear error when the file,
-    the strategy or the machine is missing or the file is not a tuned-constants file."""
+@cache
+def _shipped(path: Path) -> dict:
+    """The tuned-constants file at ``path``, read once per process and checked for its schema."""
     try:
         data = json.loads(Path(path).read_text())
     except FileNotFoundError as err:
@@ -170,20 +165,37 @@ def load_tuned(strategy: str, machine_name: str, path: Path = TUNED_FILE) -> Tun
         raise ValueError(f"{path}: not valid JSON ({err})") from err
     if data.get("schema") != TUNED_SCHEMA:
         raise ValueError(f"{path}: schema {data.get('schema')!r}, expected {TUNED_SCHEMA!r}")
+    return data
+
+
+def _entry(strategy: str, machine_name: str, path: Path) -> dict:
     try:
-        entry = data["strategies"][strategy][machine_name]
+        return _shipped(path)["strategies"][strategy][machine_name]
     except KeyError as err:
         raise KeyError(
             f"{path}: no tuned value of {strategy!r} on {machine_name!r}; rerun "
             "experiments/tune_constants.py"
         ) from err
-    if data["fingerprint"] != _current_fingerprint():
+
+
+def load_tuned(strategy: str, machine_name: str, path: Path = TUNED_FILE) -> TunedConstant:
+    """The shipped tuned value of ``strategy`` on ``machine_name``; a clear error when the file,
+    the strategy or the machine is missing or the file is not a tuned-constants file."""
+    entry = _entry(strategy, machine_name, path)
+    fingerprint = _shipped(path)["fingerprint"]
+    if fingerprint != _current_fingerprint():
         warnings.warn(
-            f"{path}: tuned on plant {data['fingerprint']}, this plant is "
+            f"{path}: tuned on plant {fingerprint}, this plant is "
             f"{_current_fingerprint()}; rerun experiments/tune_constants.py --out {path}",
             stacklevel=2,
         )
-    return TunedConstant(float(entry["value"]), bool(entry["on_floor"]), data["fingerprint"])
+    return TunedConstant(float(entry["value"]), bool(entry["on_floor"]), fingerprint)
+
+
+def load_family(strategy: str, machine_name: str, path: Path = TUNED_FILE) -> list[dict]:
+    """Every setting the search tried for ``strategy`` on ``machine_name``: rows of ``value``,
+    ``input_J``, ``rms_share_of_stroke`` and ``max_share_of_stroke``, by value."""
+    return _entry(strategy, machine_name, path)["family"]
 
 
 @cache

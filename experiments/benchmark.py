@@ -25,7 +25,7 @@ from tqdm import tqdm
 import excavator_env
 from baselines import BOUND
 from baselines.ideal_bound import ideal_bound
-from baselines.tuned import TRACKING_BUDGET, TUNED_FILE, TUNED_ON
+from baselines.tuned import TRACKING_BUDGET, TUNED_ON, load_family
 from excavator_env.energy import LEDGER_KEYS, SHARE_KEYS
 from excavator_env.envs.core import reward_params, reward_terms
 from excavator_env.integrate import n_substeps
@@ -241,9 +241,7 @@ def _tuned_families(case: list[dict], cycle: str) -> dict[str, list[dict]]:
     """The searched family of each tuned record of ``case``, on the cycle it was tuned on."""
     if cycle != TUNED_ON:
         return {}
-    shipped = json.loads(TUNED_FILE.read_text())["strategies"]
-    return {r["strategy"]: shipped[r["strategy"]][r["machine"]]["family"]
-            for r in case if "tuned" in r}  # fmt: skip
+    return {r["strategy"]: load_family(r["strategy"], r["machine"]) for r in case if "tuned" in r}
 
 
 def write_benchmark(

@@ -33,11 +33,12 @@ from baselines.tuned import (
 from excavator_env.fingerprint import code_fingerprint
 from excavator_env.integrate import n_substeps
 from excavator_env.rollout import simulate_cycle
-from experiments.config import RunConfig
+from experiments.config import IntegratorSection, RunConfig
 from experiments.simulate import TrackingInputs, tracking_inputs, tracking_of
 
 GRID = 24  # [-] points over the whole range
 REFINE = 16  # [-] points between the best point's neighbours
+FLOOR_RTOL = 1e-6  # [-] a value counts as the range's floor: float32 grid against float64 end
 TUNED = tuple(name for name, s in STRATEGIES.items() if s.tuned is not None)
 
 
@@ -93,7 +94,7 @@ def tune(strategy: str, machine_name: str, control_dt: float, sim_dt: float) -> 
                        integrator=integrator)  # fmt: skip
     inputs = tracking_inputs(config)
     n_sub = n_substeps(control_dt, sim_dt)
-    span = setting.ranges[machine_name]
+    span = setting.range_of(machine_name)
     # the baseline's own value is a candidate too: a tuned constant is never worse than it
     own = setting.read(Controls(inputs.machine, inputs.pump_params, inputs.speed))
     coarse = np.linspace(span.lower, span.upper, GRID)
@@ -113,7 +114,7 @@ def tune(strategy: str, machine_name: str, control_dt: float, sim_dt: float) -> 
         "setting": setting.key,
         "unit": setting.unit,
         "value": best["value"],
-        "on_floor": bool(np.isclose(best["value"], span.lower, rtol=1e-6)),
+        "on_floor": bool(np.isclose(best["value"], span.lower, rtol=FLOOR_RTOL)),
         "range": {"lower": span.lower, "upper": span.upper, "source": span.source},
         "baseline_value": own,
         "digging": {k: best[k] for k in ("input_J", "rms_share_of_stroke", "max_share_of_stroke")},
@@ -126,7 +127,8 @@ def main() -> None:
     parser.add_argument("--out", required=True)
     parser.add_argument("--machines", nargs="+", default=["jcb_micro", "casoli_9t"])
     args = parser.parse_args()
-    control_dt, sim_dt = 0.02, 0.002  # [s] the benchmark's defaults
+    defaults = IntegratorSection()  # the benchmark's control_dt and sim_dt
+    control_dt, sim_dt = defaults.control_dt, defaults.sim_dt
     out = {
         "schema": TUNED_SCHEMA,
         "fingerprint": code_fingerprint(),

@@ -10,7 +10,7 @@ import pytest
 from baselines import STRATEGIES
 from baselines.tuned import TRACKING_BUDGET, TUNED_FILE, TUNED_SCHEMA, load_tuned, within_budget
 from excavator_env.fingerprint import code_fingerprint
-from experiments.tune_constants import TUNED
+from experiments.tune_constants import FLOOR_RTOL, TUNED
 
 
 @pytest.fixture(scope="module")
@@ -32,9 +32,11 @@ def test_every_tuned_value_is_the_best_of_its_family_within_the_budget(shipped):
     for strategy in TUNED:
         for machine_name, entry in shipped["strategies"][strategy].items():
             name = f"{strategy} on {machine_name}"
-            span = STRATEGIES[strategy].tuned.ranges[machine_name]
+            span = STRATEGIES[strategy].tuned.range_of(machine_name)
             assert span.lower <= entry["value"] <= span.upper, name
-            assert entry["on_floor"] == (entry["value"] == pytest.approx(span.lower)), name
+            assert entry["on_floor"] == (
+                entry["value"] == pytest.approx(span.lower, rel=FLOOR_RTOL)
+            )
             feasible = [r for r in entry["family"] if within_budget(r)]
             best = min(feasible, key=lambda r: r["input_J"])
             assert best["value"] == entry["value"], name
