@@ -3,7 +3,9 @@
 ``kind`` says what a strategy is in a comparison: a ``baseline`` (the fixed names of DESIGN.md:
 machines as they are built), a ``reference`` (a law that frames the comparison but is not a
 product: :mod:`controllers.flow_matching`, and the tuned constants of :mod:`baselines.tuned`,
-each a baseline with one setting at its best constant under the tracking budget). The
+each a baseline with one setting at its best constant under the tracking budget), a
+``learned`` policy (:mod:`baselines.learned`: a shipped checkpoint that drives the env's pump or
+pump and valve channel, the operator's spool suggestion in its observation). The
 ``ideal_bound`` is not simulated at all: it is computed from the cycle by
 :mod:`baselines.ideal_bound` and reported with ``"kind": "bound"``.
 """
@@ -21,11 +23,13 @@ class Strategy:
 
     name: str
     circuit: str
-    kind: str  # "baseline" or "reference"
+    kind: str  # "baseline", "reference" or "learned"
     description: str
     pump_law: ModuleType | None = None  # init/update module that commands the displacement
     tuned: TunedSetting | None = None  # the setting a tuned constant moves (baselines.tuned)
     tunes: str | None = None  # the baseline whose setting it moves
+    action_mode: str | None = None  # a learned policy's env action mode
+    against: tuple[str, ...] = ()  # a learned policy's tuned constants on the same channel
 
 
 STRATEGIES: dict[str, Strategy] = {
@@ -82,6 +86,27 @@ STRATEGIES |= {
         _tuned("tuned_drive_speed", "fixed_pump_open_centre", DRIVE_SPEED, "the drive speed"),
     )
 }  # fmt: skip
+STRATEGIES |= {
+    "learned_pump": Strategy(
+        name="learned_pump", circuit="electro_hydraulic", kind="learned",
+        description="electro-hydraulic pump whose displacement a trained policy sets; the "
+        "operator moves the spools (baselines/learned.py)",
+        action_mode="pump", against=("tuned_pump_margin_pid",),
+    ),
+    "learned_pump_valves": Strategy(
+        name="learned_pump_valves", circuit="electro_hydraulic", kind="learned",
+        description="electro-hydraulic pump and the three spools set by a trained policy that "
+        "observes the operator's spool commands (baselines/learned.py)",
+        action_mode="pump_valves", against=("tuned_pump_margin_pid", "tuned_load_sensing"),
+    ),
+    "learned_drive_speed": Strategy(
+        name="learned_drive_speed", circuit="open_centre", kind="learned",
+        description="fixed pump whose drive speed a trained policy sets, into the open-centre "
+        "group; the operator moves the spools (baselines/learned.py)",
+        action_mode="pump", against=("tuned_drive_speed",),
+    ),
+}  # fmt: skip
+LEARNED = tuple(name for name, s in STRATEGIES.items() if s.kind == "learned")
 BASELINES = tuple(name for name, s in STRATEGIES.items() if s.kind == "baseline")
 BOUND = "ideal_bound"  # lossless supply of each actuator's gross positive work
 DEFAULT_STRATEGY = {

@@ -9,9 +9,11 @@ results are ``excavator-gym/result/v1`` records (``kind`` says ``baseline``, ``r
 
 import hashlib
 import json
+import multiprocessing
 import os
 import platform
 from collections import defaultdict
+from concurrent.futures import ProcessPoolExecutor
 from functools import partial
 from importlib.metadata import version
 from pathlib import Path
@@ -23,7 +25,7 @@ from jax import numpy as jnp
 from tqdm import tqdm
 
 import excavator_env
-from baselines import BOUND
+from baselines import BOUND, STRATEGIES
 from baselines.ideal_bound import ideal_bound
 from baselines.tuned import TRACKING_BUDGET, TUNED_ON, load_family
 from excavator_env.energy import LEDGER_KEYS, SHARE_KEYS
@@ -32,8 +34,10 @@ from excavator_env.integrate import n_substeps
 from excavator_env.params import get_machine
 from excavator_env.rollout import simulate_cycle
 from experiments.config import BenchmarkConfig, RunConfig, dump_config
+from experiments.evaluate import run_learned
 from experiments.plots import (
     plot_energy_tracking,
+    plot_learned_commands,
     plot_loss_breakdown,
     plot_power_panels,
     plot_sankey,
@@ -50,6 +54,9 @@ from experiments.simulate import (
 
 DEFAULT_CONFIG = Path(__file__).parent / "configs" / "benchmark.yaml"
 RELATIVE_TO = "classic_load_sensing"  # the table's totals are relative to this strategy
+WORKERS = min(2, os.cpu_count() or 1)  # processes compiling the groups side by side
+CACHE_SETTINGS = ("jax_compilation_cache_dir", "jax_compilation_cache_max_size",
+                  "jax_persistent_cache_min_compile_time_secs")  # fmt: skip
 VERSIONED = ("jax", "jaxlib", "equinox", "numpy", "gymnasium", "control")
 
 
@@ -91,12 +98,16 @@ def _run_group(configs: list[RunConfig]) -> list[Run]:
 
 
 def episode_return(run: Run) -> float:
-    """The environment's undiscounted return of the run (its ``reward`` section's weights)."""
+    """The environment's undiscounted return of the run (its ``reward`` section's weights),
+    with the terminal penalty where an env episode terminated (a learned policy's may)."""
     machine = get_machine(run.config.machine.name)
     rw = reward_params(machine, run.config.integrator.control_dt, run.config.reward.model_dump())
     energies = {k: jnp.asarray(run.series[f"energy_{k}"]) for k in LEDGER_KEYS}
+    n = len(run.series["x"])
     error = (run.series["x"] - run.x_ref) / np.asarray(machine.linkage.cylinder_stroke)
-    terms = reward_terms(rw, energies, jnp.asarray(error))
+    terminated = jnp.asarray(run.series.get("terminated", np.zeros(n, bool)))
+    steps_left = jnp.asarray(run.cycle.n_steps - np.arange(n))  # this step's and those after
+    terms = reward_terms(rw, energies, jnp.asarray(error), terminated, steps_left)
     return float(sum(np.sum(np.asarray(v), dtype=np.float64) for v in terms.values()))
 
 
@@ -135,14 +146,63 @@ def bound_record(config: BenchmarkConfig, machine_name: str, cycle_name: str, se
     }
 
 
-def run_benchmark(config: BenchmarkConfig, progress: bool = True) -> tuple[list[dict], list[Run]]:
-    """Records (machine, strategy, cycle, seed order; the bound last per machine) and runs."""
+def _simulate(configs: list[RunConfig]) -> list[Run]:
+    """The runs of one group in one vmapped program: a learned strategy's in the env's own loop
+    (:func:`experiments.evaluate.run_learned`), any other's in the rollout (:func:`_run_group`)."""
+    if STRATEGIES[configs[0].strategy].kind == "learned":
+        return run_learned(configs)
+    return _run_group(configs)
+
+
+def _simulate_task(groups: list[list[RunConfig]]) -> list[list[Run]]:
+    """Groups that compile to one program, in one process: the first compiles, the others
+    (a tuned constant after its baseline) reuse it."""
+    return [_simulate(configs) for configs in groups]
+
+
+def _program(configs: list[RunConfig]) -> tuple:
+    """What a group compiles: groups with the same key share one program (a tuned constant
+    moves only traced values of its baseline's)."""
+    first = configs[0]
+    s = STRATEGIES[first.strategy]
+    if s.kind == "learned":
+        return (first.machine.name, first.strategy)
+    return (first.machine.name, s.circuit, None if s.pump_law is None else s.pump_law.__name__)
+
+
+def _worker_init(cache: dict) -> None:
+    """A worker compiles into the caller's persistent compilation cache, if it has one."""
+    for key, value in cache.items():
+        jax.config.update(key, value)
+
+
+def run_benchmark(
+    config: BenchmarkConfig, progress: bool = True, workers: int = WORKERS
+) -> tuple[list[dict], list[Run]]:
+    """Records (machine, strategy, cycle, seed order; the bound last per machine) and runs.
+
+    The groups (machine x strategy) that compile to one program (:func:`_program`) form a
+    task; compiling is most of the benchmark's time, so ``workers`` processes take the tasks in
+    turn. The numbers do not depend on which process ran a task."""
     groups: dict[tuple[str, str], list[RunConfig]] = defaultdict(list)
     for rc in config.runs():
         groups[(rc.machine.name, rc.strategy)].append(rc)
-    runs: list[Run] = []
-    for configs in tqdm(groups.values(), desc="benchmark", unit="group", disable=not progress):
-        runs.extend(_run_group(configs))
+    tasks: dict[tuple, list[tuple[str, str]]] = defaultdict(list)
+    for key, configs in groups.items():
+        tasks[_program(configs)].append(key)
+    work = [[groups[key] for key in keys] for keys in tasks.values()]
+    bar = partial(tqdm, total=len(work), desc="benchmark", unit="program", disable=not progress)
+    if workers > 1:
+        context = multiprocessing.get_context("spawn")  # a fresh JAX per worker, never forked
+        cache = {k: jax.config.values[k] for k in CACHE_SETTINGS}
+        with ProcessPoolExecutor(max_workers=workers, mp_context=context,
+                                 initializer=_worker_init, initargs=(cache,)) as pool:  # fmt: skip
+            done = list(bar(pool.map(_simulate_task, work)))
+    else:
+        done = [_simulate_task(task) for task in bar(work)]
+    by_group = {key: runs for keys, task in zip(tasks.values(), done, strict=True)
+                for key, runs in zip(keys, task, strict=True)}  # fmt: skip
+    runs: list[Run] = [run for key in groups for run in by_group[key]]
     records = []
     for run in runs:
         record = result_record(run, _sha(run.config))
@@ -244,6 +304,39 @@ def _tuned_families(case: list[dict], cycle: str) -> dict[str, list[dict]]:
     return {r["strategy"]: load_family(r["strategy"], r["machine"]) for r in case if "tuned" in r}
 
 
+def _pump_command(run: Run) -> tuple[np.ndarray, str]:
+    """The run's pump command over the cycle and its label: the drive speed [r/min] of an open
+    centre, the displacement fraction of a variable pump."""
+    n = len(run.series["x"])
+    if run.config.circuit != "open_centre":
+        return run.series["alpha"], "displacement [-]"
+    if "speed" in run.series:  # an env episode records its drive speed
+        speed = run.series["speed"]
+    else:  # a rollout holds it constant
+        speed = np.full(n, float(tracking_inputs(run.config).speed))
+    return speed * 60.0 / (2.0 * np.pi), "drive speed [r/min]"
+
+
+def _learned_panels(case_runs: list[Run], dt: float) -> tuple[dict, dict]:
+    """For :func:`plot_learned_commands`: each learned run of a case beside the first tuned
+    constant it is compared with, where that ran too."""
+    by_name = {r.config.strategy: r for r in case_runs}
+    panels, labels = {}, {}
+    for name in by_name:
+        strategy = STRATEGIES[name]
+        if strategy.kind != "learned":
+            continue
+        lines = {}
+        for shown in (name, *strategy.against[:1]):
+            if shown in by_name:
+                r = by_name[shown]
+                command, labels[name] = _pump_command(r)
+                t = (np.arange(len(command)) + 1) * dt
+                lines[shown] = (t, command, r.series["p_pump"] - r.series["p_ls"])
+        panels[name] = lines
+    return panels, labels
+
+
 def write_benchmark(
     config: BenchmarkConfig, records: list[dict], runs: list[Run], out_dir: str
 ) -> None:
@@ -269,7 +362,7 @@ def write_benchmark(
         dt = config.integrator.control_dt
         panels = {
             r.config.strategy: (
-                (np.arange(r.cycle.n_steps) + 1) * dt,
+                (np.arange(len(r.series["x"])) + 1) * dt,  # a terminated episode ends early
                 {k: r.series[f"energy_{k}"] / dt for k in LEDGER_KEYS},
             )
             for r in case_runs
@@ -285,3 +378,8 @@ def write_benchmark(
             os.path.join(out_dir, f"energy_tracking_{machine}_{cycle}.png"),
             f"{machine} / {cycle}: input against tracking",
         )  # fmt: skip
+        panels, labels = _learned_panels(case_runs, dt)
+        if panels:
+            path = os.path.join(out_dir, f"learned_commands_{machine}_{cycle}.png")
+            title = f"{machine} / {cycle}: learned commands and tuned constants"
+            plot_learned_commands(panels, labels, path, title)

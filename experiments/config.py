@@ -127,6 +127,25 @@ class RunConfig(BaseModel):
         return self
 
     @model_validator(mode="after")
+    def _learned_runs_a_tracking_cycle(self) -> "RunConfig":
+        """A learned policy drives the env, which runs the tracking cycles, with no overrides of
+        the machine it was trained on."""
+        from baselines import STRATEGIES
+        from excavator_env.cycles import CYCLE_KINDS
+
+        kind = STRATEGIES[self.strategy].kind
+        if kind != "learned":
+            return self
+        if CYCLE_KINDS[self.cycle] != "tracking":
+            tracking = sorted(c for c, kind in CYCLE_KINDS.items() if kind == "tracking")
+            raise ValueError(f"strategy {self.strategy!r} is a learned policy; it runs the "
+                             f"tracking cycles {tracking}, not {self.cycle!r}")  # fmt: skip
+        if self.machine.params:
+            raise ValueError(f"machine.params: strategy {self.strategy!r} is a policy trained on "
+                             f"{self.machine.name!r} as it is; no overrides")  # fmt: skip
+        return self
+
+    @model_validator(mode="after")
     def _cycle_fits_machine(self) -> "RunConfig":
         """Rig cycles run on test rigs (their LS regulator only), the others on excavators."""
         from excavator_env.cycles import CYCLE_KINDS
@@ -165,7 +184,8 @@ class BenchmarkConfig(BaseModel):
     strategies: list[str] = Field(
         default_factory=lambda: [
             "fixed_pump_open_centre", "classic_load_sensing", "pump_margin_pid", "flow_matching",
-            "tuned_drive_speed", "tuned_load_sensing", "tuned_pump_margin_pid", "ideal_bound",
+            "tuned_drive_speed", "tuned_load_sensing", "tuned_pump_margin_pid", "learned_pump",
+            "learned_pump_valves", "learned_drive_speed", "ideal_bound",
         ],
         min_length=1,
     )  # fmt: skip

@@ -15,16 +15,33 @@ import os
 from functools import partial
 from typing import Any
 
+import equinox as eqx
 import jax
 import numpy as np
 import yaml
+from jax import numpy as jnp
+from safetensors import SafetensorError
 
+from baselines import STRATEGIES
+from baselines.learned import checkpoint_dir
 from controllers import policy
+from excavator_env.cycles import get_cycle
 from excavator_env.energy import LEDGER_KEYS, shares
-from excavator_env.envs.core import EnvParams, Excavator, default_params
+from excavator_env.envs.core import EnvParams, Excavator, default_params, with_references
 from excavator_env.envs.episode import run_episode
+from excavator_env.fingerprint import code_fingerprint
+from experiments.config import RunConfig
 from experiments.plots import plot_power_distribution, plot_strokes
-from experiments.simulate import RESULT_SCHEMA, series_rows, tracking_of, versions, write_csv
+from experiments.simulate import (
+    RESULT_SCHEMA,
+    Run,
+    build_machine,
+    operator_params,
+    series_rows,
+    tracking_of,
+    versions,
+    write_csv,
+)  # fmt: skip
 
 
 @partial(jax.jit, static_argnums=0)
@@ -80,16 +97,40 @@ def episode_record(
 
 
 def load_controller(
-    checkpoint: str, machine: str | None = None, cycle: str | None = None
+    checkpoint: str,
+    machine: str | None = None,
+    cycle: str | None = None,
+    step_sizes: tuple[float, float] | None = None,
 ) -> tuple[Excavator, EnvParams, policy.PolicyParams, dict[str, Any]]:
-    """The env a checkpoint drives (its own, or another ``machine`` / ``cycle``), its params with
-    the checkpoint's reward, and the controller; a mismatch is refused with its fields named."""
-    controller, meta = policy.load(checkpoint)
+    """The env a checkpoint drives (its own, or another ``machine`` / ``cycle`` / ``step_sizes``
+    ``(control_dt, sim_dt)`` [s]), its params with the checkpoint's reward, and the controller;
+    a mismatch, including a checkpoint made on another plant's code (:func:`check_plant_code`),
+    is refused with its fields named."""
+    try:
+        controller, meta = policy.load(checkpoint)
+    except json.JSONDecodeError as err:
+        raise ValueError(f"checkpoint {checkpoint}: corrupt {policy.METADATA_FILE}: {err}") from err
+    except SafetensorError as err:
+        raise ValueError(f"checkpoint {checkpoint}: corrupt {policy.WEIGHTS_FILE}: {err}") from err
+    control_dt, sim_dt = step_sizes or (meta["control_dt"], meta["sim_dt"])
     core = Excavator.make(machine or meta["machine"], meta["circuit"], cycle or meta["cycle"],
-                          meta["action_mode"], meta["control_dt"], meta["sim_dt"])  # fmt: skip
+                          meta["action_mode"], control_dt, sim_dt)  # fmt: skip
     params = default_params(core, meta.get("reward"))
     policy.check_matches(meta, core, params.machine)
+    check_plant_code(meta, checkpoint)
     return core, params, controller, meta
+
+
+def check_plant_code(meta: dict[str, Any], checkpoint: str) -> None:
+    """A ValueError if the checkpoint's ``code_fingerprint`` is missing or not the plant code's
+    now (:func:`excavator_env.fingerprint.code_fingerprint`): its recorded evaluation no longer
+    holds, and a policy trained on one plant is not a result on another."""
+    made_on, now = meta.get("code_fingerprint"), code_fingerprint()
+    if made_on != now:
+        raise ValueError(
+            f"checkpoint {checkpoint}: code_fingerprint: made on plant code {made_on!r}, the plant "
+            f"is {now!r}; retrain it (shipped ones: python experiments/retrain_shipped.py)"
+        )
 
 
 def write_evaluation(
@@ -126,3 +167,68 @@ def evaluate(
                             hashlib.sha256(text.encode()).hexdigest())  # fmt: skip
     write_evaluation(out_dir, core, params, series, record)
     return record
+
+
+def load_shipped(
+    strategy: str, machine: str, cycle: str, step_sizes: tuple[float, float],
+    directory: str | None = None,
+) -> tuple[Excavator, EnvParams, policy.PolicyParams, dict[str, Any]]:  # fmt: skip
+    """:func:`load_controller` of a learned strategy's shipped checkpoint (or the one in
+    ``directory``) on ``machine`` and ``cycle``, refused by name unless it drives the strategy's
+    circuit in its action mode."""
+    directory = directory or str(checkpoint_dir(strategy, machine))
+    core, params, controller, meta = load_controller(directory, machine, cycle, step_sizes)
+    wanted = STRATEGIES[strategy]
+    for key, value in (("circuit", wanted.circuit), ("action_mode", wanted.action_mode)):
+        if meta[key] != value:
+            raise ValueError(f"checkpoint {directory}: {key}: checkpoint {meta[key]!r}, strategy "
+                             f"{strategy!r} {value!r}")  # fmt: skip
+    return core, params, controller, meta
+
+
+@partial(jax.jit, static_argnums=0)
+def _episodes(core: Excavator, params: EnvParams, controller: policy.PolicyParams):
+    """:func:`_episode` of each params of a batch (leading axis), one controller."""
+    return jax.vmap(lambda p: _episode(core, p, controller))(params)
+
+
+def _padded(params: EnvParams, n_steps: int) -> EnvParams:
+    """``params`` with its references held at their last row to ``n_steps`` rows: the episode
+    is unchanged (it reads no further than ``cycle_steps``)."""
+
+    def pad(x):
+        return jnp.pad(x, ((0, n_steps - x.shape[0]), (0, 0)), mode="edge")
+
+    return with_references(params, pad(params.x_ref), pad(params.v_ref), params.cycle_steps)
+
+
+def run_learned(configs: list[RunConfig]) -> list[Run]:
+    """A learned strategy's episodes on one machine: its shipped checkpoint as a controller in
+    the env's own compiled loop (:func:`_episode`), on the observation it was trained on, from
+    each config's cycle start with randomisation off and the config's operator gains; the cycles
+    padded into one vmapped program."""
+    loaded = []
+    for config in configs:
+        core, params, controller, _ = load_shipped(
+            config.strategy, config.machine.name, config.cycle,
+            (config.integrator.control_dt, config.integrator.sim_dt),
+        )  # fmt: skip
+        operator = operator_params(config, params.machine)
+        loaded.append((core, eqx.tree_at(lambda p: p.operator, params, operator), controller))
+    n_max = max(params.x_ref.shape[0] for _, params, _ in loaded)
+    batch = jax.tree.map(lambda *leaves: jnp.stack(leaves),
+                         *(_padded(params, n_max) for _, params, _ in loaded))  # fmt: skip
+    core, _, controller = loaded[0]  # one strategy and machine: one checkpoint, one core's step
+    episodes = _episodes(core, batch, controller)
+    runs = []
+    for k, config in enumerate(configs):
+        series = host_series(jax.tree.map(lambda leaf, k=k: leaf[k], episodes))
+        cycle = get_cycle(config.cycle, build_machine(config), config.integrator.control_dt)
+        runs.append(_episode_run(config, cycle, series))
+    return runs
+
+
+def _episode_run(config: RunConfig, cycle: Any, series: dict[str, Any]) -> Run:
+    """A :class:`Run` of an env episode's host series; the ledger its steps' float64 sums."""
+    ledger = {k: float(np.sum(series[f"energy_{k}"], dtype=np.float64)) for k in LEDGER_KEYS}
+    return Run(config, cycle, ledger, series)

@@ -7,6 +7,9 @@ Each figure comes from the command its doc names:
 
 - ``benchmark_loss_breakdown.png`` (README): ``excavator-gym benchmark`` (its
   ``loss_breakdown.png``); the benchmark's table is printed for README.md;
+- ``benchmark_energy_tracking_*.png`` and ``benchmark_learned_commands_*.png``
+  (docs/learning.md): the same benchmark's plots; its learned-strategies comparison is printed
+  by ``experiments/comparison.py`` for docs/learning.md;
 - ``jcmas_<cycle>_strokes.png`` (docs/cycles.md): ``excavator-gym simulate --machine jcb_micro
   --circuit open_centre --cycle <cycle>`` (its ``strokes.png``);
 - ``casoli_table3_<circuit>_strokes.png`` and ``_power.png`` (docs/cycles.md): the same on
@@ -36,6 +39,10 @@ from excavator_env.params import get_machine
 from excavator_env.plant.pump import gear_pump
 from experiments.cli import main as cli
 
+# docs/learning.md: the benchmark's own energy-tracking and learned-command plots
+LEARNING_FIGURES = tuple(f"{kind}_{machine}_{cycle}.png" for kind in ("energy_tracking",
+                         "learned_commands") for machine in ("jcb_micro", "casoli_9t")
+                         for cycle in ("jcmas_digging", "jcmas_levelling"))  # fmt: skip
 SIMULATIONS = {
     # doc figure: (machine, circuit, cycle, the run's file)
     "jcmas_digging_strokes.png": ("jcb_micro", "open_centre", "jcmas_digging", "strokes.png"),
@@ -149,6 +156,9 @@ def main() -> None:
     _run(["benchmark", "--out", bench_dir])
     shutil.copy(os.path.join(bench_dir, "loss_breakdown.png"),
                 os.path.join(args.out, "benchmark_loss_breakdown.png"))  # fmt: skip
+    for name in LEARNING_FIGURES:
+        shutil.copy(os.path.join(bench_dir, name), os.path.join(args.out, f"benchmark_{name}"))
+    _script("experiments/comparison.py", os.path.join(bench_dir, "results.json"))
 
     for figure, (machine, circuit, cycle, produced) in SIMULATIONS.items():
         run_dir = _run_dir(args.runs, machine, circuit, cycle)

@@ -223,3 +223,31 @@ def plot_energy_tracking(
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
+
+
+def plot_learned_commands(
+    panels: dict[str, dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]],
+    command_labels: dict[str, str],
+    path: str,
+    title: str,
+) -> None:
+    """Each learned strategy's pump command and margin over the cycle beside its tuned
+    constant's: ``panels[learned][name] = (t [s], command, margin [Pa])`` for the learned
+    strategy and the tuned constant it is compared with; ``command_labels[learned]`` names the
+    command and its unit. One row per learned strategy: command (left), margin (right)."""
+    fig, axes = plt.subplots(len(panels), 2, figsize=(12, 2.6 * len(panels)), squeeze=False)
+    for row, (learned, lines) in zip(axes, panels.items(), strict=True):
+        for name, (t, command, margin) in lines.items():
+            row[0].plot(t, command, lw=0.9, label=name)
+            row[1].plot(t, margin / 1e6, lw=0.9, label=name)
+        row[0].set_ylabel(command_labels[learned])
+        row[1].set_ylabel("margin p_pump - p_LS [MPa]")
+        for ax in row:
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=7, loc="upper right")
+    for ax in axes[-1]:
+        ax.set_xlabel("time [s]")
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -17,6 +17,7 @@ from jax import numpy as jnp
 
 import excavator_env
 from baselines import STRATEGIES
+from baselines.learned import POLICY_DIR, checkpoint_dir
 from baselines.tuned import TUNED_ON, Controls, load_tuned, within_budget
 from controllers import operator
 from excavator_env.circuits import get_circuit
@@ -53,7 +54,9 @@ class Run:
     @property
     def x_ref(self) -> np.ndarray | None:
         """[m] reference strokes (n_steps, 3) of a tracking cycle, else None (open loop)."""
-        return self.cycle.x_ref if isinstance(self.cycle, Cycle) else None
+        if not isinstance(self.cycle, Cycle):
+            return None
+        return self.cycle.x_ref[: len(self.series["x"])]  # a learned episode may end early
 
 
 def build_machine(config: RunConfig) -> MachineParams | BenchParams:
@@ -132,6 +135,10 @@ def run_simulation(config: RunConfig) -> Run:
     control_dt, sim_dt = config.integrator.control_dt, config.integrator.sim_dt
     n_sub = n_substeps(control_dt, sim_dt)
     kind = CYCLE_KINDS[config.cycle]
+    if STRATEGIES[config.strategy].kind == "learned":
+        from experiments.evaluate import run_learned  # it builds on this module
+
+        return run_learned([config])[0]
     if kind == "tracking":
         inp = tracking_inputs(config)
         _, _, series = simulate_cycle(
@@ -207,12 +214,31 @@ def result_record(run: Run, config_sha256: str) -> dict:
     }
     if record["tracking"] is not None:
         record["within_tracking_budget"] = within_budget(record["tracking"])
+    if strategy.kind == "learned":  # an env episode, which may terminate
+        record["learned"] = learned_fields(run)
+        record["duration_s"] = len(run.series["x"]) * cfg.integrator.control_dt
+        record["terminated"] = bool(np.any(run.series["terminated"]))
+        record["within_tracking_budget"] &= not record["terminated"]
     if strategy.tuned is not None:
         tuned = load_tuned(cfg.strategy, cfg.machine.name)
         record["tuned"] = {"setting": strategy.tuned.key, "unit": strategy.tuned.unit,
                            "value": tuned.value, "on_floor": tuned.on_floor,
                            "tuned_on": TUNED_ON}  # fmt: skip
     return record
+
+
+def learned_fields(run: Run) -> dict:
+    """What a learned strategy's record says of its policy: the checkpoint, what and how long
+    it was trained on, whether this cycle was held out, and whether the episode terminated."""
+    directory = checkpoint_dir(run.config.strategy, run.config.machine.name)
+    with open(directory / "policy.json") as fh:
+        meta = json.load(fh)
+    return {
+        "checkpoint": directory.relative_to(POLICY_DIR.parent.parent).as_posix(),
+        "algorithm": meta["algorithm"], "trained_steps": meta["trained_steps"],
+        "trained_on": meta["cycle"], "held_out": run.config.cycle != meta["cycle"],
+        "code_fingerprint": meta["code_fingerprint"],
+    }  # fmt: skip
 
 
 def versions() -> dict[str, str]:

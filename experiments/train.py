@@ -4,7 +4,10 @@
 SHA-256), TensorBoard events under ``DIR/tb/`` (losses, episode return, and each evaluation's
 input energy, shares and tracking), the checkpoint ``DIR/checkpoint/`` (:mod:`controllers.policy`)
 and ``DIR/eval.json``: the deterministic full-cycle episode of the final policy
-(:mod:`experiments.evaluate`). ``resume=True`` continues from the run's last saved state.
+(:mod:`experiments.evaluate`); ``DIR/best/``, the evaluated checkpoint of least input within the
+tracking budget, with its ``eval.json``. ``resume=True`` continues from the run's last saved
+state. ``algorithm.imitate`` (jax_ppo) first fits the agent to a teacher law
+(:mod:`experiments.trainers.imitation`).
 """
 
 from __future__ import annotations
@@ -13,6 +16,7 @@ import hashlib
 import json
 import math
 import os
+import shutil
 import subprocess
 import time
 from typing import Any
@@ -24,14 +28,17 @@ import numpy as np
 import yaml
 from tqdm import tqdm
 
+from baselines.tuned import within_budget
 from controllers import policy
 from excavator_env.energy import SHARE_KEYS
 from excavator_env.envs.core import EnvParams, Excavator, RandomisationParams, default_params
+from excavator_env.fingerprint import code_fingerprint
 from experiments.evaluate import episode_record, policy_episode
 from experiments.simulate import versions
 from experiments.train_config import TrainConfig
 
 CHECKPOINT_DIR = "checkpoint"
+BEST_DIR = "best"  # the evaluated checkpoint of least input within the tracking budget
 TRAIN_STATE = "train_state.eqx"
 PROGRESS = "progress.json"
 MANIFEST_SCHEMA = "excavator-gym/train-manifest/v1"
@@ -75,7 +82,7 @@ def checkpoint_metadata(config: TrainConfig, core: Excavator, params: EnvParams,
     return {
         **policy.env_metadata(core, params.machine), "algorithm": config.algorithm.name,
         "seed": config.train.seed, "trained_steps": int(steps),
-        "reward": config.env.reward.model_dump(),
+        "reward": config.env.reward.model_dump(), "code_fingerprint": code_fingerprint(),
     }  # fmt: skip
 
 
@@ -113,6 +120,24 @@ def save_and_evaluate(
     directory = os.path.join(out_dir, CHECKPOINT_DIR)
     policy.save(directory, params, checkpoint_metadata(config, core, evaluation, steps))
     return evaluate_checkpoint(config, directory, core, evaluation, sha)
+
+
+def keep_if_best(out_dir: str, record: dict[str, Any]) -> bool:
+    """Copy the run's checkpoint and its evaluation to ``DIR/best/`` if it is the one of least
+    input so far among those that complete the cycle within the tracking budget
+    (:data:`baselines.tuned.TRACKING_BUDGET`): what the benchmark compares at. True if kept."""
+    if record["terminated"] or not within_budget(record["tracking"]):
+        return False
+    best = os.path.join(out_dir, BEST_DIR)
+    path = os.path.join(best, "eval.json")
+    if os.path.isfile(path):
+        with open(path) as fh:
+            if json.load(fh)["energy_J"]["input"] <= record["energy_J"]["input"]:
+                return False
+    shutil.copytree(os.path.join(out_dir, CHECKPOINT_DIR), best, dirs_exist_ok=True)
+    with open(path, "w") as fh:
+        json.dump(record, fh, indent=2)
+    return True
 
 
 def _git_commit() -> str | None:
@@ -177,7 +202,7 @@ def _train_jax_ppo(config: TrainConfig, out_dir: str, sha: str, resume: bool) ->
     from experiments.trainers.jax_ppo import PPOSettings, make_trainer, policy_params
 
     core, training, evaluation = env_and_params(config)
-    hp = config.algorithm.model_dump(exclude={"name"})
+    hp = config.algorithm.model_dump(exclude={"name", "imitate"})
     settings = PPOSettings(num_envs=config.train.num_envs, **{**hp, "hidden": tuple(hp["hidden"])})
     per_iteration = settings.steps_per_iteration
     needed = math.ceil(config.train.total_steps / per_iteration)  # whole iterations, rounded up
@@ -190,6 +215,13 @@ def _train_jax_ppo(config: TrainConfig, out_dir: str, sha: str, resume: bool) ->
         with open(os.path.join(out_dir, PROGRESS)) as fh:
             done = json.load(fh)["iterations"]
     board = TensorBoard(os.path.join(out_dir, "tb"))
+    imitate = config.algorithm.imitate
+    if imitate is not None and not resume:
+        from experiments.trainers.imitation import warm_start
+
+        state, losses = warm_start(core, training, settings, state, imitate.teacher,
+                                   imitate.num_envs, imitate.n_steps, imitate.epochs)  # fmt: skip
+        board.scalars({f"imitate/{k}": v for k, v in losses.items()}, 0)
     # whole periods: the last may run past total_steps by less than one period
     periods = math.ceil(max(needed - done, 0) / iterations)
     bar = tqdm(total=(done + periods * iterations) * per_iteration, initial=done * per_iteration,
@@ -214,7 +246,8 @@ def _train_jax_ppo(config: TrainConfig, out_dir: str, sha: str, resume: bool) ->
         eqx.tree_serialise_leaves(os.path.join(out_dir, TRAIN_STATE), state)
         with open(os.path.join(out_dir, PROGRESS), "w") as fh:
             json.dump({"iterations": done, "steps": steps}, fh)
-        board.scalars(evaluation_scalars(record), steps)
+        kept = keep_if_best(out_dir, record)
+        board.scalars({**evaluation_scalars(record), "eval/kept_as_best": float(kept)}, steps)
         bar.update(iterations * per_iteration)
     bar.close()
     board.close()

@@ -66,12 +66,24 @@ class _PPO(BaseModel):
     log_std_init: float = -0.5
 
 
+class ImitateSection(BaseModel):
+    """A warm start from a teacher law (:mod:`experiments.trainers.imitation`)."""
+
+    model_config = STRICT
+    teacher: str  # a strategy with a pump law on the env's circuit, e.g. pump_margin_pid
+    num_envs: int = Field(256, gt=0)  # teacher episodes run side by side
+    n_steps: int = Field(600, gt=300)  # [control steps] each; > the return horizon (300)
+    epochs: int = Field(20, gt=0)  # over the samples, in minibatches of 4,096
+
+
 class JaxPPO(_PPO):
-    """:class:`experiments.trainers.jax_ppo.PPOSettings` (less ``num_envs``, from ``train``)."""
+    """:class:`experiments.trainers.jax_ppo.PPOSettings` (less ``num_envs``, from ``train``)
+    and an optional warm start (``imitate``)."""
 
     name: Literal["jax_ppo"]
     n_minibatches: int = Field(8, gt=0)
     reward_scale: float = Field(0.1, gt=0.0)  # [-] rewards times this for the value targets
+    imitate: ImitateSection | None = None
 
 
 class SB3PPO(_PPO):

@@ -9,7 +9,8 @@ import sys
 
 import pytest
 
-from baselines import BASELINES, BOUND, STRATEGIES
+from baselines import BASELINES, BOUND, LEARNED, STRATEGIES
+from baselines.learned import EVALUATION_FILE, checkpoint_dir
 from baselines.tuned import TUNED_FILE, TUNED_ON
 from experiments.benchmark import run_benchmark, write_benchmark
 from experiments.config import BenchmarkConfig, load_config
@@ -38,18 +39,22 @@ def _case(records, machine, cycle, strategy):
 def test_the_default_benchmark_covers_every_strategy_machine_and_cycle(benchmark):
     _, records, _ = benchmark
     cases = {(r["machine"], r["cycle"], r["strategy"]) for r in records}
-    assert len(cases) == len(records) == 2 * 2 * 8
-    assert set(BASELINES) <= {r["strategy"] for r in records}
-    assert {r["kind"] for r in records} == {"baseline", "reference", "bound"}
+    assert len(cases) == len(records) == 2 * 2 * 11
+    assert set(BASELINES) | set(LEARNED) <= {r["strategy"] for r in records}
+    assert {r["kind"] for r in records} == {"baseline", "reference", "learned", "bound"}
 
 
 def test_every_run_tracks_within_the_bound_and_closes_its_ledger(benchmark):
+    """Every run closes its ledger; every designed law tracks within DESIGN.md's bound (a
+    learned policy's tracking is a result: its own test below, the held-out cycle reported)."""
     _, records, _ = benchmark
     for r in _simulated(records):
         name = f"{r['machine']}/{r['strategy']}/{r['cycle']}"
+        assert abs(r["energy_J"]["residual"]) < LEDGER_CLOSURE * r["energy_J"]["input"], name
+        if r["kind"] == "learned":
+            continue
         assert r["tracking"]["rms_share_of_stroke"] <= TRACKING_RMS, name
         assert r["tracking"]["max_share_of_stroke"] <= TRACKING_MAX, name
-        assert abs(r["energy_J"]["residual"]) < LEDGER_CLOSURE * r["energy_J"]["input"], name
 
 
 # [-] of input: the tuning ran 40 settings in one batch, the benchmark two cycles in another;
@@ -76,6 +81,67 @@ def test_each_tuned_constant_replays_its_tuning_and_beats_its_baseline(benchmark
             baseline = _case(records, machine, TUNED_ON, strategy.tunes)
             if baseline["within_tracking_budget"]:
                 assert tuned["energy_J"]["input"] <= baseline["energy_J"]["input"], (name, machine)
+
+
+# [-] of input: the env and the benchmark run the same float32 plant step in two compiled loops
+# (the env's scan over reset/step, the rollout's over intervals); XLA may fuse them differently
+ONE_LOOP_RTOL = 1e-5
+
+
+@pytest.mark.parametrize("strategy", ["fixed_pump_open_centre", "classic_load_sensing"])
+def test_the_env_episode_and_the_benchmark_record_agree(benchmark, strategy):
+    """A baseline through the env (valves mode, the operator's observed suggestion as the
+    action) spends what its benchmark record says, in every ledger category (issue 14 item 5):
+    a policy in the benchmark runs in the same closed loop as the env it was trained in."""
+    import jax
+
+    from excavator_env.energy import LEDGER_KEYS
+    from excavator_env.envs.core import OBS_OPERATOR_SPOOL, Excavator
+    from excavator_env.envs.episode import run_episode, stateless
+    from experiments.evaluate import host_series
+
+    machine = "jcb_micro"
+    record = _case(benchmark[1], machine, TUNED_ON, strategy)
+    core = Excavator.make(machine, STRATEGIES[strategy].circuit, TUNED_ON, "valves")
+    act, carry0 = stateless(lambda obs: obs[OBS_OPERATOR_SPOOL])
+    episode = jax.jit(lambda params: run_episode(core, params, jax.random.PRNGKey(0), act, carry0))
+    series = host_series(episode(core.default_params))
+    assert not series["terminated"].any()
+    assert len(series["x"]) * core.control_dt == pytest.approx(record["duration_s"])
+    scale = record["energy_J"]["input"]
+    for key in LEDGER_KEYS:
+        env_energy = float(series[f"energy_{key}"].sum(dtype="float64"))
+        gap = env_energy - record["energy_J"][key]
+        assert abs(gap) <= ONE_LOOP_RTOL * scale, (key, env_energy, record["energy_J"][key])
+
+
+# [share of stroke] the tracking figures of a re-evaluation on another CPU: the closed loop
+# carries float32 differences of the replay, about REPLAY_RTOL of the motion, into the errors
+REEVALUATION_TRACKING_ATOL = 1e-4
+
+
+def test_each_shipped_policy_reevaluates_to_its_recorded_evaluation(benchmark):
+    """On its training cycle, each learned row is its checkpoint's recorded ``eval.json``
+    (issue 14 item 5), within the budget, and the record says what the policy is."""
+    config, records, _ = benchmark
+    for strategy in LEARNED:
+        for machine in config.machines:
+            for cycle in config.cycles:
+                row = _case(records, machine, cycle, strategy)
+                assert row["kind"] == "learned"
+                assert row["learned"]["held_out"] == (cycle != TUNED_ON)
+                assert row["learned"]["checkpoint"] == f"baselines/policies/{strategy}/{machine}"
+            row = _case(records, machine, TUNED_ON, strategy)
+            recorded = json.loads((checkpoint_dir(strategy, machine) / EVALUATION_FILE)
+                                  .read_text())  # fmt: skip
+            assert row["energy_J"]["input"] == pytest.approx(
+                recorded["energy_J"]["input"], rel=REPLAY_RTOL
+            ), (strategy, machine)
+            for key in ("rms_share_of_stroke", "max_share_of_stroke"):
+                assert row["tracking"][key] == pytest.approx(
+                    recorded["tracking"][key], abs=REEVALUATION_TRACKING_ATOL
+                ), (strategy, machine, key)
+            assert row["within_tracking_budget"] and not row["terminated"]
 
 
 def test_open_centre_takes_more_input_than_load_sensing(benchmark):
@@ -126,6 +192,9 @@ def test_the_run_directory_and_its_report(benchmark, tmp_path):
     assert len([n for n in images if n.startswith("power_")]) == 4
     assert len([n for n in images if n.startswith("sankey_")]) == 4
     assert len([n for n in images if n.startswith("energy_tracking_")]) == 4
+    assert len([n for n in images if n.startswith("learned_commands_")]) == 4
+    kinds = {row.split(",")[3] for row in (tmp_path / "results.csv").read_text().splitlines()[1:]}
+    assert kinds == {"baseline", "reference", "learned", "bound"}
     csv_lines = (tmp_path / "results.csv").read_text().strip().splitlines()
     assert len(csv_lines) == 1 + len(records)
 

@@ -18,6 +18,7 @@ are clipped. The core does not check for NaN (it runs under ``jit``); the shells
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import partial
 from types import ModuleType
 from typing import Any, NamedTuple
 
@@ -57,6 +58,8 @@ STATE_KEYS = ("actuator_work", "fluid_stored")  # state functions: energy stored
 STEP_ENERGY_BOUND = 8.0
 TERMINAL_MARGIN = 1.0  # [-] a terminated episode returns at least this less than a completed one
 OBS_SIZE = 3 + 3 + 6 + 2 + 2 + 3 * (1 + len(PREVIEW)) + 3 + 1
+OBS_PUMP_PRESSURE, OBS_LS_PRESSURE = 12, 13  # gauge, over EnvParams.pressure_scale
+OBS_OPERATOR_SPOOL = slice(OBS_SIZE - 4, OBS_SIZE - 1)  # the operator's spool commands
 OBS_BOUND = 10.0  # [-] observations are clipped to +-this: finite bounds, far past physical values
 
 
@@ -90,6 +93,9 @@ class EnvParams(eqx.Module):
     operator: operator.OperatorParams
     x_ref: Array  # [m] reference strokes at the end of each control step, (n_steps, 3)
     v_ref: Array  # [m/s] (n_steps, 3)
+    # () int32 the cycle's control steps: x_ref and v_ref may run longer, holding the last pose
+    # (cycles of different lengths padded into one batch), and nothing reads past this
+    cycle_steps: Array
     theta_guess: Array  # [rad] joint angles of the cycle's first pose (branch for the start)
     reward: RewardParams
     randomisation: RandomisationParams
@@ -124,7 +130,7 @@ class StepInfo(NamedTuple):
 @dataclass(frozen=True)
 class Excavator:
     """Static configuration of the task; the functional API takes :class:`EnvParams`, whose
-    reference arrays also set the episode's length."""
+    ``cycle_steps`` sets the episode's length."""
 
     machine_name: str
     circuit_name: str
@@ -305,6 +311,7 @@ def default_params(env: Excavator, reward: dict[str, Any] | None = None) -> EnvP
         operator=operator.default_params(machine, env.circuit_name),
         x_ref=jnp.asarray(cycle.x_ref),
         v_ref=jnp.asarray(cycle.v_ref),
+        cycle_steps=jnp.asarray(cycle.n_steps, jnp.int32),
         theta_guess=theta_guess,
         reward=reward_params(machine, env.control_dt, reward),
         randomisation=RandomisationParams(
@@ -313,8 +320,30 @@ def default_params(env: Excavator, reward: dict[str, Any] | None = None) -> EnvP
         pressure_scale=_pressure_scale(machine),
         # the whole pump flow into one rod side
         velocity_scale=jnp.asarray(_rated_flow(machine) / cyl.area_b),
-        standby=_standby_jit(env, machine, theta_guess),
+        standby=standby_state(env, machine, theta_guess),
     )
+
+
+def with_references(
+    params: EnvParams, x_ref: Array, v_ref: Array, cycle_steps: int | None = None
+) -> EnvParams:
+    """``params`` on other references [m], [m/s] (n_steps, 3): a cut or another cycle, of
+    ``cycle_steps`` control steps (default: every row), or a cycle padded longer for a batch."""
+    steps = x_ref.shape[0] if cycle_steps is None else cycle_steps
+    return eqx.tree_at(lambda p: (p.x_ref, p.v_ref, p.cycle_steps), params,
+                       (x_ref, v_ref, jnp.asarray(steps, jnp.int32)))  # fmt: skip
+
+
+def check_params(params: EnvParams) -> None:
+    """A ValueError naming the field if the references and ``cycle_steps`` disagree (a cycle
+    replaced without its length would read past its end, clamped, without a word)."""
+    rows = params.x_ref.shape[-2]
+    if params.v_ref.shape != params.x_ref.shape:
+        raise ValueError(f"v_ref: shape {params.v_ref.shape}, x_ref's is {params.x_ref.shape}")
+    steps = np.asarray(params.cycle_steps)
+    if np.any(steps < 1) or np.any(steps > rows):
+        raise ValueError(f"cycle_steps: {steps.tolist()} must be in [1, {rows}], x_ref's rows; "
+                         "set it with x_ref when replacing the cycle")  # fmt: skip
 
 
 def episode_machine(params: EnvParams, state: EnvState) -> MachineParams:
@@ -327,8 +356,7 @@ def episode_machine(params: EnvParams, state: EnvState) -> MachineParams:
 
 
 def _reference(params: EnvParams, k: Array) -> tuple[Array, Array]:
-    last = params.x_ref.shape[0] - 1
-    k = jnp.minimum(k, last)
+    k = jnp.minimum(k, params.cycle_steps - 1)
     return params.x_ref[k], params.v_ref[k]
 
 
@@ -344,7 +372,7 @@ def _observation(
     the plant's outputs ``out``."""
     stroke = machine.linkage.cylinder_stroke
     p_t, p_scale = machine.fluid.p_tank, params.pressure_scale
-    n = params.x_ref.shape[0]
+    n = params.cycle_steps
     refs = [_reference(params, state.step + d)[0] for d in (0, *PREVIEW)]
     return jnp.concatenate([
         2.0 * out["x"] / stroke - 1.0,
@@ -363,17 +391,23 @@ def standby_state(env: Excavator, machine: MachineParams, theta0: Array) -> Any:
     """The plant at its standby equilibrium at joint angles ``theta0`` [rad] (3,)
     (:func:`excavator_env.rollout.settle`), where the agent takes over: an EH pump idles under
     the ``pump_margin_pid`` law, as the benchmark's. Settled once per params, not per reset: a
-    reset stays a fraction of a step."""
-    eh = env.circuit_name == "electro_hydraulic"
+    reset stays a fraction of a step. Compiled once per circuit, machine and step sizes, shared
+    by every cycle and action mode (they do not enter it)."""
+    return _standby(env.circuit_name, env.machine_name, env.control_dt, env.n_sub, machine, theta0)
+
+
+@partial(jax.jit, static_argnums=(0, 1, 2, 3))
+def _standby(
+    circuit_name: str, machine_name: str, control_dt: float, n_sub: int,
+    machine: MachineParams, theta0: Array,
+) -> Any:  # fmt: skip
+    eh = circuit_name == "electro_hydraulic"
     pump_law = pump_margin if eh else None
-    pump_params = pump_margin.default_params(machine, env.machine_name) if eh else None
+    pump_params = pump_margin.default_params(machine, machine_name) if eh else None
     return settle(
-        env.circuit, machine, theta0, jnp.asarray(machine.drive.speed_nominal), env.control_dt,
-        env.n_sub, pump_law, pump_params,
+        get_circuit(circuit_name), machine, theta0, jnp.asarray(machine.drive.speed_nominal),
+        control_dt, n_sub, pump_law, pump_params,
     )  # fmt: skip
-
-
-_standby_jit = jax.jit(standby_state, static_argnums=0)
 
 
 def reset(env: Excavator, key: Array, params: EnvParams) -> tuple[Array, EnvState]:
@@ -457,10 +491,10 @@ def step(
         (plant, op_state, spool, next_step, ledger),
     )
     terminated = jnp.any(jnp.abs(error) > LOST_TRACK)
-    steps_left = params.x_ref.shape[0] - next_step + 1  # this step's and those after it
+    steps_left = params.cycle_steps - next_step + 1  # this step's and those after it
     terms = reward_terms(params.reward, energies, error, terminated, steps_left)
     reward = sum(terms.values())
-    truncated = next_step >= params.x_ref.shape[0]
+    truncated = next_step >= params.cycle_steps
     info = StepInfo(
         ledger_step=energies,
         ledger=ledger.total,

@@ -4,8 +4,8 @@ The task layer's closed loop for evaluation: the env's own ``reset`` and ``step`
 reward, the terminal rule and the ledger are the env's), one ``lax.scan`` over the cycle, pure
 in every argument (vmap over params or controllers). A controller is a pair
 ``act(carry, obs) -> (action, carry)`` and its first carry, like the ``init``/``update`` pairs
-of :mod:`controllers`. The scan runs the whole cycle; steps after a termination are masked
-(``alive``), not taken.
+of :mod:`controllers`. The scan runs every row of the reference (the cycle, or a cycle padded
+into a batch of longer ones); steps after the episode's end are masked (``alive``).
 """
 
 from __future__ import annotations
@@ -29,7 +29,8 @@ def run_episode(
 
     Returns a dict of arrays with a leading ``n_steps`` axis (the cycle's control steps):
     ``reward``, ``terminated``, ``truncated``, ``alive`` (the step was taken: it is before or at
-    the episode's end), the applied ``spool_cmd`` (3,), ``ledger_step`` and ``reward_terms``
+    the episode's end), the applied ``spool_cmd`` (3,), the drive ``speed`` [rad/s],
+    ``ledger_step`` and ``reward_terms``
     (dicts), and the circuit's outputs after the step (``x``, ``p_pump``, ...; SI, absolute
     pressures); and ``return`` (), the episode's undiscounted return.
     """
@@ -43,6 +44,7 @@ def run_episode(
         record = {
             **env.circuit.outputs(episode_machine(params, state), state.plant),
             "spool_cmd": spool,
+            "speed": state.plant.speed,
             "reward": reward,
             "terminated": terminated,
             "truncated": truncated,

@@ -15,7 +15,14 @@ from gymnasium.vector.utils import batch_space
 from jax import Array
 from jax import numpy as jnp
 
-from excavator_env.envs.core import OBS_BOUND, OBS_SIZE, EnvParams, Excavator, default_params
+from excavator_env.envs.core import (
+    OBS_BOUND,
+    OBS_SIZE,
+    EnvParams,
+    Excavator,
+    check_params,
+    default_params,
+)  # fmt: skip
 from excavator_env.envs.core import reset as core_reset
 from excavator_env.envs.core import step as core_step
 from excavator_env.envs.vector import autoreset_functions
@@ -232,6 +239,7 @@ class ExcavatorEnv(gym.Env):
     def set_params(self, params: EnvParams) -> None:
         """Replace the params pytree (domain randomisation, other reward weights). They are put
         on the device once: Python-number leaves would be converted on every step."""
+        check_params(params)
         self.params = jax.device_put(params)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -314,6 +322,7 @@ class ExcavatorVectorEnv(VectorEnv):
 
     def set_params(self, params: EnvParams) -> None:
         """Replace the params (shared, or with a leading ``num_envs`` axis); recompiles the step."""
+        check_params(params)
         self._params = params
         self._batched = batched_functions(self.core, params, self.num_envs, self._mode)
 

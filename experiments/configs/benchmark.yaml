@@ -1,6 +1,7 @@
 # The default benchmark (`excavator-gym benchmark`): every baseline, the flow-matching reference,
-# the tuned constants (tuned on digging, replayed on levelling: baselines/tuned.py) and the ideal
-# bound, on both machines and both JCMAS cycles. Schema: experiments/config.py
+# the tuned constants (tuned on digging, replayed on levelling: baselines/tuned.py), the learned
+# policies (trained on digging, levelling held out: baselines/learned.py) and the ideal bound, on
+# both machines and both JCMAS cycles. Schema: experiments/config.py
 # (BenchmarkConfig); unknown keys are errors.
 machines: [jcb_micro, casoli_9t]
 strategies:
@@ -11,6 +12,9 @@ strategies:
   - tuned_drive_speed        # reference: open centre at its best constant drive speed
   - tuned_load_sensing       # reference: LS pump at its best constant margin spring
   - tuned_pump_margin_pid    # reference: the PID at its best constant margin set point
+  - learned_pump             # learned: a policy sets the EH pump's displacement
+  - learned_pump_valves      # learned: a policy sets the displacement and the spools
+  - learned_drive_speed      # learned: a policy sets the open-centre drive speed
   - ideal_bound              # bound: gross positive actuator work, lossless supply
 cycles: [jcmas_digging, jcmas_levelling]
 integrator:
@@ -20,4 +24,4 @@ operator: {}         # the machines' default gains
 reward:              # the environment's reward, reported as each run's episode_return
   weights: {}        # 1 on every category the input splits into: minus the input
   tracking: 1.0
-seeds: [0]           # the baselines are deterministic; seeds matter for learned strategies
+seeds: [0]           # every run is deterministic: the policies run their mean action

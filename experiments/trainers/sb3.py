@@ -28,6 +28,7 @@ from experiments.train import (
     env_and_params,
     evaluate_checkpoint,
     evaluation_scalars,
+    keep_if_best,
     save_and_evaluate,
 )
 from experiments.train_config import TrainConfig
@@ -91,8 +92,9 @@ class _Progress(BaseCallback):
         params = export_policy(self.model, normalize, self.config.algorithm.activation)
         self.record = save_and_evaluate(self.config, self.out_dir, (self.core, self.evaluation),
                                         self.sha, params, self.model.num_timesteps)  # fmt: skip
-        for key, value in evaluation_scalars(self.record).items():
-            self.model.logger.record(key, value)
+        kept = keep_if_best(self.out_dir, self.record)
+        for key, value in {**evaluation_scalars(self.record), "eval/kept_as_best": kept}.items():
+            self.model.logger.record(key, float(value))
         self.model.logger.dump(self.model.num_timesteps)
         os.makedirs(os.path.join(self.out_dir, SB3_DIR), exist_ok=True)
         self.model.save(os.path.join(self.out_dir, SB3_DIR, "model.zip"))

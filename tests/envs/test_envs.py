@@ -10,6 +10,7 @@ import warnings
 import equinox as eqx
 import gymnasium as gym
 import jax
+import jax.numpy as jnp
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env as gym_check_env
@@ -17,7 +18,7 @@ from gymnasium.vector import AutoresetMode
 
 import excavator_env  # noqa: F401  (registers the env id)
 from excavator_env.envs import ENV_ID
-from excavator_env.envs.core import CIRCUIT_MODES
+from excavator_env.envs.core import CIRCUIT_MODES, with_references
 from excavator_env.envs.gym_env import ExcavatorEnv, ExcavatorVectorEnv
 from excavator_env.params import MACHINES
 
@@ -37,8 +38,7 @@ CASES = [(m, c, a) for m in MACHINES for c, modes in CIRCUIT_MODES.items() for a
 
 def _short(params, steps: int = SHORT):
     """Params whose cycle ends after ``steps`` control steps (truncation comes from them)."""
-    refs = (params.x_ref[:steps], params.v_ref[:steps])
-    return eqx.tree_at(lambda p: (p.x_ref, p.v_ref), params, refs)
+    return with_references(params, params.x_ref[:steps], params.v_ref[:steps])
 
 
 def _random_actions(rng, shape, n):
@@ -54,6 +54,19 @@ def test_gymnasium_and_sb3_checkers_pass(machine, circuit, action_mode):
         warnings.simplefilter("error")  # a checker's warning is a failure here
         gym_check_env(env.unwrapped, skip_render_check=True)
         sb3_check_env(env.unwrapped, warn=True)
+
+
+def test_params_whose_cycle_length_disagrees_with_the_references_are_refused():
+    env = gym.make("excavator_env/Excavator-v0").unwrapped
+    params = env.params
+    too_long = eqx.tree_at(lambda p: p.cycle_steps, params, jnp.asarray(10_000, jnp.int32))
+    with pytest.raises(ValueError, match=r"cycle_steps: 10000 must be in \[1, 788\]"):
+        env.set_params(too_long)
+    cut = params.x_ref[:100], params.v_ref[:100]
+    with pytest.raises(ValueError, match="cycle_steps: 788 must be in"):  # refs cut, not the length
+        env.set_params(eqx.tree_at(lambda p: (p.x_ref, p.v_ref), params, cut))
+    env.set_params(with_references(params, *cut))
+    assert int(env.params.cycle_steps) == 100
 
 
 def test_a_mode_a_circuit_cannot_take_is_refused():

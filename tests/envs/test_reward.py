@@ -5,7 +5,6 @@ Each configuration runs its episodes in one compiled, vmapped program (tracking 
 policies, or random episodes).
 """
 
-import equinox as eqx
 import jax
 import numpy as np
 import pytest
@@ -18,6 +17,7 @@ from excavator_env.envs.core import (
     Excavator,
     default_params,
     reward_weights,
+    with_references,
 )
 from excavator_env.envs.episode import run_episode
 from excavator_env.params import MACHINES
@@ -120,8 +120,7 @@ def test_step_cost_stays_below_the_bound_under_random_actions(machine, circuit):
     mode = CIRCUIT_MODES[circuit][-1]
     env = Excavator.make(machine, circuit, "jcmas_digging", mode)
     params = env.default_params
-    params = eqx.tree_at(lambda p: (p.x_ref, p.v_ref), params,
-                         (params.x_ref[:RANDOM_STEPS], params.v_ref[:RANDOM_STEPS]))  # fmt: skip
+    params = with_references(params, params.x_ref[:RANDOM_STEPS], params.v_ref[:RANDOM_STEPS])
 
     def episode(key):
         k_action, k_top = jax.random.split(key)

@@ -1,0 +1,38 @@
+# The shipped `learned_drive_speed` policy of casoli_9t, trained with PPO; it sets
+# the open-centre pump's drive speed; the operator moves the spools.
+# Made by `python experiments/retrain_shipped.py`, or `excavator-gym train --config THIS --out DIR`
+# (DIR/best/ is what ships). Trained on jcmas_digging only; jcmas_levelling is held out.
+# Schema: experiments/train_config.py (TrainConfig); unknown keys are errors.
+env:
+  machine: casoli_9t
+  circuit: open_centre
+  cycle: jcmas_digging
+  action_mode: pump
+  integrator: {control_dt: 0.02, sim_dt: 0.002}
+  reward: {weights: {}, tracking: 1.0}   # minus the input energy, DESIGN.md's tracking term
+  randomisation:
+    start_offset: 700       # [control steps] of the cycle's ~800: every batch sees every phase
+    start_noise: 0.0
+    payload_max: 500.0      # [kg] estimate: a 0.28 m^3 bucket of soil at 1,800 kg/m^3
+    temperature_range: 10.0  # [K] +- around the machine's oil temperature [estimate: a working day]
+algorithm:
+  name: jax_ppo
+  n_steps: 32          # [control steps] per env per iteration
+  n_epochs: 4
+  n_minibatches: 8
+  learning_rate: 3.0e-4
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  vf_coef: 0.5
+  max_grad_norm: 0.5
+  hidden: [64, 64]
+  activation: tanh
+  log_std_init: -0.5
+  reward_scale: 0.1
+train:
+  total_steps: 6291456  # 12 evaluation periods
+  seed: 0
+  num_envs: 1024
+  eval_every: 524288   # [env steps] evaluation, TensorBoard and checkpoint cadence

@@ -1,0 +1,42 @@
+# The shipped `learned_pump_valves` policy of jcb_micro, trained with PPO; it sets
+# the EH pump's displacement and the three spools, the operator's spool commands observed.
+# Made by `python experiments/retrain_shipped.py`, or `excavator-gym train --config THIS --out DIR`
+# (DIR/best/ is what ships). Trained on jcmas_digging only; jcmas_levelling is held out.
+# Schema: experiments/train_config.py (TrainConfig); unknown keys are errors.
+env:
+  machine: jcb_micro
+  circuit: electro_hydraulic
+  cycle: jcmas_digging
+  action_mode: pump_valves
+  integrator: {control_dt: 0.02, sim_dt: 0.002}
+  # 2 x DESIGN.md's tracking term: at 1.0 the spools let the policy trade tracking for input
+  # until it left the budget after 1.6 M steps (15.5 kJ at 2.01 % RMS)
+  reward: {weights: {}, tracking: 2.0}
+  randomisation:
+    start_offset: 700       # [control steps] of the cycle's ~800: every batch sees every phase
+    start_noise: 0.0
+    payload_max: 50.0      # [kg] estimate: a 0.025 m^3 bucket of soil at 1,800 kg/m^3, heaped
+    temperature_range: 10.0  # [K] +- around the machine's oil temperature [estimate: a working day]
+algorithm:
+  name: jax_ppo
+  n_steps: 32          # [control steps] per env per iteration
+  n_epochs: 4
+  n_minibatches: 8
+  learning_rate: 1.0e-4
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  vf_coef: 0.5
+  max_grad_norm: 0.5
+  hidden: [64, 64]
+  activation: tanh
+  log_std_init: -2.0
+  reward_scale: 0.1
+  # warm start: the PID's law, the operator's spools
+  imitate: {teacher: pump_margin_pid, num_envs: 256, n_steps: 600, epochs: 20}
+train:
+  total_steps: 6291456  # 12 evaluation periods
+  seed: 0
+  num_envs: 1024
+  eval_every: 524288   # [env steps] evaluation, TensorBoard and checkpoint cadence

@@ -1,0 +1,46 @@
+"""jax_ppo's warm start (experiments/trainers/imitation.py): the teacher runs on what the policy
+observes, the fit reproduces its actions, the critic's targets are discounted returns."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from excavator_env.envs.core import Excavator
+from experiments.trainers.imitation import RETURN_HORIZON, _returns, collect, fit, teacher
+from experiments.trainers.jax_ppo import PPOSettings, make_agent
+
+SMALL = PPOSettings(num_envs=4, hidden=(32, 32), reward_scale=0.5)
+FIT_SHARE = 0.1  # [-] the fit leaves at most this share of the teacher's action variance
+GEOMETRIC_RTOL = 1e-5  # [-] float32 sum of 400 terms
+
+
+def test_a_teacher_without_a_pump_law_on_the_circuit_is_named():
+    core = Excavator.make("jcb_micro", "electro_hydraulic", "jcmas_digging", action_mode="pump")
+    with pytest.raises(ValueError, match=r"imitate\.teacher: 'classic_load_sensing' has no pump"):
+        teacher(core, core.default_params, "classic_load_sensing")
+
+
+def test_the_critic_targets_are_discounted_returns():
+    n = RETURN_HORIZON + 100
+    data = {"reward": jnp.ones((n, 2)), "done": jnp.zeros((n, 2), bool).at[9, 1].set(True)}
+    ret = np.asarray(_returns(SMALL, data))
+    geometric = SMALL.reward_scale * (1.0 - SMALL.gamma**n) / (1.0 - SMALL.gamma)
+    assert ret[0, 0] == pytest.approx(geometric, rel=GEOMETRIC_RTOL)
+    ten = SMALL.reward_scale * (1.0 - SMALL.gamma**10) / (1.0 - SMALL.gamma)
+    assert ret[0, 1] == pytest.approx(ten, rel=GEOMETRIC_RTOL)  # the episode ends at step 9
+
+
+def test_the_fitted_actor_reproduces_the_teachers_displacement():
+    core = Excavator.make("jcb_micro", "electro_hydraulic", "jcmas_digging", action_mode="pump")
+    params = core.default_params
+    act, carry0 = teacher(core, params, "pump_margin_pid")
+    key = jax.random.PRNGKey(0)
+    data = jax.jit(collect, static_argnums=(0, 2, 5, 6))(
+        core, params, act, carry0, key, 4, RETURN_HORIZON + 40
+    )
+    actions = np.asarray(data["action"][:40])
+    assert np.all((actions >= -1.0) & (actions <= 1.0)) and np.std(actions) > 0.05
+    agent = make_agent(key, data["obs"].shape[-1], 1, SMALL)
+    _, _, losses = fit(SMALL, agent, data, 300, key)
+    assert losses["actor_mse"] < FIT_SHARE * np.var(actions)
