@@ -115,8 +115,11 @@ def test_the_env_episode_and_the_benchmark_record_agree(benchmark, strategy):
         assert abs(gap) <= ONE_LOOP_RTOL * scale, (key, env_energy, record["energy_J"][key])
 
 
-# [share of stroke] the tracking figures of a re-evaluation on another CPU: the closed loop
-# carries float32 differences of the replay, about REPLAY_RTOL of the motion, into the errors
+# [-] of input: a policy closes the loop on the pump and the spools at 50 Hz, which carries the
+# batched program's float32 differences (about 1e-5) into its commands; measured 2.1e-4 between
+# the benchmark's two-cycle batch and the recorded single episode (learned_pump_valves, jcb_micro)
+LEARNED_REPLAY_RTOL = 1e-3
+# [share of stroke] the tracking figures of the same replay
 REEVALUATION_TRACKING_ATOL = 1e-4
 
 
@@ -135,7 +138,7 @@ def test_each_shipped_policy_reevaluates_to_its_recorded_evaluation(benchmark):
             recorded = json.loads((checkpoint_dir(strategy, machine) / EVALUATION_FILE)
                                   .read_text())  # fmt: skip
             assert row["energy_J"]["input"] == pytest.approx(
-                recorded["energy_J"]["input"], rel=REPLAY_RTOL
+                recorded["energy_J"]["input"], rel=LEARNED_REPLAY_RTOL
             ), (strategy, machine)
             for key in ("rms_share_of_stroke", "max_share_of_stroke"):
                 assert row["tracking"][key] == pytest.approx(
