@@ -417,18 +417,12 @@ def reset(env: Excavator, key: Array, params: EnvParams) -> tuple[Array, EnvStat
     start = jax.random.randint(k_offset, (), 0, rnd.start_offset + 1)
     stroke = machine.linkage.cylinder_stroke
     noise = rnd.start_noise * stroke * jax.random.normal(k_noise, (3,))
-    # step k starts where the reference stands at the end of step k - 1; step 0 at the
-    # cycle's first pose, exactly, as the benchmark's rollout starts
-    first = linkage.strokes(machine.linkage, params.theta_guess)
-    before = jnp.where(start > 0, _reference(params, start - 1)[0], first)
-    x0 = jnp.clip(before + noise, 0.0, stroke)
+    x0 = jnp.clip(_reference(params, start)[0] + noise, 0.0, stroke)
     payload = rnd.payload_max * jax.random.uniform(k_payload)
     temperature = machine.fluid.temperature + rnd.temperature_range * jax.random.uniform(
         k_temp, minval=-1.0, maxval=1.0
     )
-    solved = linkage.angles_from_strokes(machine.linkage, x0, params.theta_guess)
-    exact = (start == 0) & (rnd.start_noise == 0.0)
-    theta0 = jnp.where(exact, params.theta_guess, solved)
+    theta0 = linkage.angles_from_strokes(machine.linkage, x0, params.theta_guess)
     blank = EnvState(
         plant=None, operator=operator.init(params.operator), operator_spool=jnp.zeros(3),
         step=start.astype(jnp.int32), ledger=ledger_init(), payload=payload,
