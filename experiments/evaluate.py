@@ -4,7 +4,8 @@ the ``eval.json`` that training writes.
 A deterministic full-cycle episode from step 0, randomisation off, through the env's own step
 (:func:`excavator_env.envs.episode.run_episode`), recorded as ``simulate`` records a run:
 ``result.json`` (schema ``excavator-gym/result/v1``, ``kind: learned``, with the return and
-whether the episode terminated) and ``timeseries.csv``.
+whether the episode terminated) and ``timeseries.csv``. :func:`run_learned` runs the shipped
+checkpoints of the benchmark's learned strategies the same way, their cycles in one batch.
 """
 
 from __future__ import annotations
