@@ -5,7 +5,8 @@ machines as they are built), a ``reference`` (a law that frames the comparison b
 product: :mod:`controllers.flow_matching`, and the tuned constants of :mod:`baselines.tuned`,
 each a baseline with one setting at its best constant under the tracking budget), a
 ``learned`` policy (:mod:`baselines.learned`: a shipped checkpoint that drives the env's pump or
-pump and valve channel, the operator's spool suggestion in its observation). The
+pump and valve channel, the operator's spool suggestion in its observation), an ``oracle``
+(:mod:`baselines.oracle`: the best schedule of a channel found knowing the cycle). The
 ``ideal_bound`` is not simulated at all: it is computed from the cycle by
 :mod:`baselines.ideal_bound` and reported with ``"kind": "bound"``.
 """
@@ -23,13 +24,14 @@ class Strategy:
 
     name: str
     circuit: str
-    kind: str  # "baseline", "reference" or "learned"
+    kind: str  # "baseline", "reference", "learned" or "oracle"
     description: str
     pump_law: ModuleType | None = None  # init/update module that commands the displacement
     tuned: TunedSetting | None = None  # the setting a tuned constant moves (baselines.tuned)
     tunes: str | None = None  # the baseline whose setting it moves
-    action_mode: str | None = None  # a learned policy's env action mode
-    against: tuple[str, ...] = ()  # a learned policy's tuned constants on the same channel
+    action_mode: str | None = None  # a learned policy's or an oracle's env action mode
+    against: tuple[str, ...] = ()  # the tuned constants on the same channel
+    oracle: str | None = None  # the oracle of its channel: nothing on it may beat that
 
 
 STRATEGIES: dict[str, Strategy] = {
@@ -91,21 +93,52 @@ STRATEGIES |= {
         name="learned_pump", circuit="electro_hydraulic", kind="learned",
         description="electro-hydraulic pump whose displacement a trained policy sets; the "
         "operator moves the spools (baselines/learned.py)",
-        action_mode="pump", against=("tuned_pump_margin_pid",),
+        action_mode="pump", against=("tuned_pump_margin_pid",), oracle="oracle_pump",
     ),
     "learned_pump_valves": Strategy(
         name="learned_pump_valves", circuit="electro_hydraulic", kind="learned",
         description="electro-hydraulic pump and the three spools set by a trained policy that "
         "observes the operator's spool commands (baselines/learned.py)",
         action_mode="pump_valves", against=("tuned_pump_margin_pid", "tuned_load_sensing"),
+        oracle="oracle_pump_valves",
     ),
     "learned_drive_speed": Strategy(
         name="learned_drive_speed", circuit="open_centre", kind="learned",
         description="fixed pump whose drive speed a trained policy sets, into the open-centre "
         "group; the operator moves the spools (baselines/learned.py)",
+        action_mode="pump", against=("tuned_drive_speed",), oracle="oracle_drive_speed",
+    ),
+    "oracle_pump": Strategy(
+        name="oracle_pump", circuit="electro_hydraulic", kind="oracle",
+        description="the EH pump's displacement schedule of least input within the tracking "
+        "budget, found knowing the cycle; the operator moves the spools (baselines/oracle.py)",
+        action_mode="pump", against=("tuned_pump_margin_pid",),
+    ),
+    "oracle_pump_valves": Strategy(
+        name="oracle_pump_valves", circuit="electro_hydraulic", kind="oracle",
+        description="the EH pump's displacement schedule and spool gains on the operator's "
+        "commands of least input within the budget, found knowing the cycle (baselines/oracle.py)",
+        action_mode="pump_valves", against=("tuned_pump_margin_pid",),
+    ),
+    "oracle_drive_speed": Strategy(
+        name="oracle_drive_speed", circuit="open_centre", kind="oracle",
+        description="the open-centre drive-speed schedule of least input within the budget, "
+        "found knowing the cycle; the operator moves the spools (baselines/oracle.py)",
         action_mode="pump", against=("tuned_drive_speed",),
     ),
 }  # fmt: skip
+ORACLES = tuple(name for name, s in STRATEGIES.items() if s.kind == "oracle")
+
+
+def commands(strategy: str) -> frozenset[str]:
+    """The channels a strategy commands beyond the operator: ``pump`` (displacement or drive
+    speed) and ``valves`` (the spools). An oracle bounds every strategy on its circuit whose
+    channels are among its own."""
+    s = STRATEGIES[strategy]
+    mode = s.action_mode or ("pump" if s.pump_law is not None or s.tuned is not None else None)
+    return frozenset({"pump": {"pump"}, "pump_valves": {"pump", "valves"}, None: set()}[mode])
+
+
 LEARNED = tuple(name for name, s in STRATEGIES.items() if s.kind == "learned")
 BASELINES = tuple(name for name, s in STRATEGIES.items() if s.kind == "baseline")
 BOUND = "ideal_bound"  # lossless supply of each actuator's gross positive work

@@ -33,8 +33,9 @@ from excavator_env.envs.core import reward_params, reward_terms
 from excavator_env.integrate import n_substeps
 from excavator_env.params import get_machine
 from excavator_env.rollout import simulate_cycle
+from experiments.batch import stack
 from experiments.config import BenchmarkConfig, RunConfig, dump_config
-from experiments.evaluate import run_learned
+from experiments.evaluate import run_learned, run_oracle
 from experiments.plots import (
     plot_energy_tracking,
     plot_learned_commands,
@@ -63,17 +64,19 @@ VERSIONED = ("jax", "jaxlib", "equinox", "numpy", "gymnasium", "control")
 @partial(jax.jit, static_argnames=("circuit", "control_dt", "n_sub", "pump_law"))
 def _batched_series(circuit, machine, op, x_ref, v_ref, theta0, speed, control_dt, n_sub,
                     pump_law, pump_params):  # fmt: skip
-    """Timeseries of :func:`simulate_cycle` for a batch of references (leading axis)."""
+    """Timeseries of :func:`simulate_cycle` for a batch of runs (every array argument with a
+    leading axis: :func:`experiments.batch.stack`)."""
 
-    def one(xr, vr, th):
-        return simulate_cycle(circuit, machine, op, xr, vr, th, speed, control_dt, n_sub,
-                              pump_law, pump_params)[2]  # fmt: skip
+    def one(m, o, xr, vr, th, sp, pp):
+        return simulate_cycle(circuit, m, o, xr, vr, th, sp, control_dt, n_sub, pump_law,
+                              pp)[2]  # fmt: skip
 
-    return jax.vmap(one)(x_ref, v_ref, theta0)
+    return jax.vmap(one)(machine, op, x_ref, v_ref, theta0, speed, pump_params)
 
 
-def _run_group(configs: list[RunConfig]) -> list[Run]:
-    """Simulate runs of one machine and strategy in one vmapped program."""
+def run_batch(configs: list[RunConfig]) -> list[Run]:
+    """Simulate tracking runs of one circuit, pump law and step (any machines, cycles and
+    settings) in one vmapped program; the runs in config order."""
     inputs = [tracking_inputs(c) for c in configs]
     first = inputs[0]
     control_dt = configs[0].integrator.control_dt
@@ -85,10 +88,13 @@ def _run_group(configs: list[RunConfig]) -> list[Run]:
 
     x_ref = jnp.asarray(np.stack([padded(i.cycle.x_ref, "edge") for i in inputs]))
     v_ref = jnp.asarray(np.stack([padded(i.cycle.v_ref, "constant") for i in inputs]))
-    theta0 = jnp.stack([i.theta0 for i in inputs])
+    machine, op, theta0, speed, pump_params = (
+        stack([getattr(i, name) for i in inputs])
+        for name in ("machine", "operator", "theta0", "speed", "pump_params")
+    )  # fmt: skip
     series = _batched_series(
-        first.circuit, first.machine, first.operator, x_ref, v_ref, theta0, first.speed,
-        control_dt, n_sub, first.pump_law, first.pump_params,
+        first.circuit, machine, op, x_ref, v_ref, theta0, speed, control_dt, n_sub,
+        first.pump_law, pump_params,
     )  # fmt: skip
     host = jax.device_get(series)
     return [
@@ -147,27 +153,36 @@ def bound_record(config: BenchmarkConfig, machine_name: str, cycle_name: str, se
 
 
 def _simulate(configs: list[RunConfig]) -> list[Run]:
-    """The runs of one group in one vmapped program: a learned strategy's in the env's own loop
-    (:func:`experiments.evaluate.run_learned`), any other's in the rollout (:func:`_run_group`)."""
-    if STRATEGIES[configs[0].strategy].kind == "learned":
+    """The runs of one group in one vmapped program: a learned strategy's or an oracle's in the
+    env's own loop (:func:`experiments.evaluate.run_learned`, :func:`~experiments.evaluate.
+    run_oracle`), any other's in the rollout (:func:`run_batch`)."""
+    kind = STRATEGIES[configs[0].strategy].kind
+    if kind == "learned":
         return run_learned(configs)
-    return _run_group(configs)
+    if kind == "oracle":
+        return run_oracle(configs)
+    return run_batch(configs)
 
 
 def _simulate_task(groups: list[list[RunConfig]]) -> list[list[Run]]:
-    """Groups that compile to one program, in one process: the first compiles, the others
-    (a tuned constant after its baseline) reuse it."""
-    return [_simulate(configs) for configs in groups]
+    """Groups that compile to one program (:func:`_program`: both machines, a tuned constant
+    beside its baseline), in one vmapped run."""
+    runs = _simulate([config for configs in groups for config in configs])
+    out, start = [], 0
+    for configs in groups:
+        out.append(runs[start : start + len(configs)])
+        start += len(configs)
+    return out
 
 
 def _program(configs: list[RunConfig]) -> tuple:
-    """What a group compiles: groups with the same key share one program (a tuned constant
-    moves only traced values of its baseline's)."""
-    first = configs[0]
-    s = STRATEGIES[first.strategy]
-    if s.kind == "learned":
-        return (first.machine.name, first.strategy)
-    return (first.machine.name, s.circuit, None if s.pump_law is None else s.pump_law.__name__)
+    """What a group compiles: groups with the same key share one program. The machines'
+    parameters and a tuned constant's setting are traced values; a learned strategy's
+    checkpoints have one shape on every machine."""
+    s = STRATEGIES[configs[0].strategy]
+    if s.kind in ("learned", "oracle"):
+        return (configs[0].strategy,)
+    return (s.circuit, None if s.pump_law is None else s.pump_law.__name__)
 
 
 def _worker_init(cache: dict) -> None:
@@ -181,8 +196,9 @@ def run_benchmark(
 ) -> tuple[list[dict], list[Run]]:
     """Records (machine, strategy, cycle, seed order; the bound last per machine) and runs.
 
-    The groups (machine x strategy) that compile to one program (:func:`_program`) form a
-    task; compiling is most of the benchmark's time, so ``workers`` processes take the tasks in
+    The groups (machine x strategy) that compile to one program (:func:`_program`: both
+    machines, a tuned constant beside its baseline) form a task, run as one vmapped call;
+    compiling is most of the benchmark's time, so ``workers`` processes take the tasks in
     turn. The numbers do not depend on which process ran a task."""
     groups: dict[tuple[str, str], list[RunConfig]] = defaultdict(list)
     for rc in config.runs():
@@ -319,7 +335,7 @@ def _pump_command(run: Run) -> tuple[np.ndarray, str]:
 
 def _learned_panels(case_runs: list[Run], dt: float) -> tuple[dict, dict]:
     """For :func:`plot_learned_commands`: each learned run of a case beside the first tuned
-    constant it is compared with, where that ran too."""
+    constant it is compared with and its oracle, where those ran too."""
     by_name = {r.config.strategy: r for r in case_runs}
     panels, labels = {}, {}
     for name in by_name:
@@ -327,7 +343,7 @@ def _learned_panels(case_runs: list[Run], dt: float) -> tuple[dict, dict]:
         if strategy.kind != "learned":
             continue
         lines = {}
-        for shown in (name, *strategy.against[:1]):
+        for shown in (name, *strategy.against[:1], strategy.oracle):
             if shown in by_name:
                 r = by_name[shown]
                 command, labels[name] = _pump_command(r)
@@ -381,5 +397,5 @@ def write_benchmark(
         panels, labels = _learned_panels(case_runs, dt)
         if panels:
             path = os.path.join(out_dir, f"learned_commands_{machine}_{cycle}.png")
-            title = f"{machine} / {cycle}: learned commands and tuned constants"
+            title = f"{machine} / {cycle}: learned commands, tuned constants and oracles"
             plot_learned_commands(panels, labels, path, title)

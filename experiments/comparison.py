@@ -3,8 +3,9 @@
     python experiments/comparison.py runs/benchmark/results.json
 
 For each learned strategy, machine and cycle: its input and tracking, each tuned constant on its
-channel (input, tracking, the learned row's difference) and whether the target against it holds.
-Printed as Markdown (docs/learning.md).
+channel (input, tracking, the learned row's difference), its oracle, the share of the oracle's
+saving over the tuned constant that the policy captures (scored where that saving is at least
+:data:`SCORED_SAVING`), and whether each target holds. Printed as Markdown (docs/learning.md).
 """
 
 from __future__ import annotations
@@ -16,6 +17,8 @@ from baselines import LEARNED, STRATEGIES
 from baselines.tuned import TUNED_ON
 
 TARGET_SAVING = 0.05  # [-] issue 14: a learned row at least 5 % below its tuned constant
+SCORED_SAVING = 0.02  # [-] the oracle's saving over the tuned constant that is scored
+CAPTURED = 0.70  # [-] share of the oracle's saving a learned row must capture
 FLOOR_RTOL = 1e-3  # [-] "equal" to a tuned constant on its floor: within 0.1 % of its input
 
 
@@ -43,6 +46,23 @@ def target_met(learned: dict, tuned: dict, cycle: str) -> bool:
     return ratio <= 1.0 - TARGET_SAVING or (on_floor and ratio <= 1.0 + FLOOR_RTOL)
 
 
+def oracle_capture(learned: dict, tuned: dict, oracle: dict | None, cycle: str) -> tuple[str, str]:
+    """The share of the oracle's saving over the tuned constant that the learned row captures,
+    and issue 14's target on it: at least :data:`CAPTURED`, scored on the training cycle where
+    the oracle saves at least :data:`SCORED_SAVING` (else "not scored"), reported elsewhere."""
+    if oracle is None:
+        return "-", "-"
+    e_l, e_t = learned["energy_J"]["input"], tuned["energy_J"]["input"]
+    saving = e_t - oracle["energy_J"]["input"]
+    if saving < SCORED_SAVING * e_t:
+        return f"oracle {100 * saving / e_t:.1f} % below", "not scored"
+    share = (e_t - e_l) / saving
+    if cycle != TUNED_ON:
+        return f"{100 * share:.0f} %", "reported"
+    met = learned["within_tracking_budget"] and share >= CAPTURED
+    return f"{100 * share:.0f} %", "yes" if met else "no"
+
+
 def comparison_rows(records: list[dict]) -> list[list[str]]:
     """One row per learned strategy x machine x cycle x tuned constant it is compared with."""
     rows = []
@@ -53,22 +73,27 @@ def comparison_rows(records: list[dict]) -> list[list[str]]:
         for machine in machines:
             for cycle in cycles:
                 learned = _row(records, machine, cycle, strategy)
+                oracle = _row(records, machine, cycle, s.oracle)
                 if learned is None:
                     continue
                 for tuned_name in s.against:
                     tuned = _row(records, machine, cycle, tuned_name)
                     e_l, e_t = learned["energy_J"]["input"], tuned["energy_J"]["input"]
+                    captured, oracle_met = oracle_capture(learned, tuned, oracle, cycle)
                     rows.append([
                         strategy, machine, cycle + (" (held out)" if cycle != TUNED_ON else ""),
                         f"{e_l / 1e3:.2f}", _tracking(learned), tuned_name, f"{e_t / 1e3:.2f}",
                         _tracking(tuned), f"{100 * (e_l / e_t - 1.0):+.1f} %",
-                        "yes" if target_met(learned, tuned, cycle) else "no",
+                        "-" if oracle is None else f"{oracle['energy_J']['input'] / 1e3:.2f}",
+                        "-" if oracle is None else _tracking(oracle), captured,
+                        "yes" if target_met(learned, tuned, cycle) else "no", oracle_met,
                     ])  # fmt: skip
     return rows
 
 
 HEADER = ["learned", "machine", "cycle", "input kJ", "RMS / max %", "tuned constant", "input kJ",
-          "RMS / max %", "learned vs tuned", "target met"]  # fmt: skip
+          "RMS / max %", "learned vs tuned", "oracle kJ", "RMS / max %",
+          "oracle's saving captured", "target vs tuned", "target vs oracle"]  # fmt: skip
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -128,20 +128,20 @@ class RunConfig(BaseModel):
 
     @model_validator(mode="after")
     def _learned_runs_a_tracking_cycle(self) -> "RunConfig":
-        """A learned policy drives the env, which runs the tracking cycles, with no overrides of
-        the machine it was trained on."""
+        """A learned policy or an oracle drives the env, which runs the tracking cycles, with no
+        overrides of the machine it was made on."""
         from baselines import STRATEGIES
         from excavator_env.cycles import CYCLE_KINDS
 
         kind = STRATEGIES[self.strategy].kind
-        if kind != "learned":
+        if kind not in ("learned", "oracle"):
             return self
         if CYCLE_KINDS[self.cycle] != "tracking":
             tracking = sorted(c for c, kind in CYCLE_KINDS.items() if kind == "tracking")
-            raise ValueError(f"strategy {self.strategy!r} is a learned policy; it runs the "
-                             f"tracking cycles {tracking}, not {self.cycle!r}")  # fmt: skip
+            raise ValueError(f"strategy {self.strategy!r} is {kind}; it runs the tracking cycles "
+                             f"{tracking}, not {self.cycle!r}")  # fmt: skip
         if self.machine.params:
-            raise ValueError(f"machine.params: strategy {self.strategy!r} is a policy trained on "
+            raise ValueError(f"machine.params: strategy {self.strategy!r} is {kind}, made on "
                              f"{self.machine.name!r} as it is; no overrides")  # fmt: skip
         return self
 
@@ -185,7 +185,8 @@ class BenchmarkConfig(BaseModel):
         default_factory=lambda: [
             "fixed_pump_open_centre", "classic_load_sensing", "pump_margin_pid", "flow_matching",
             "tuned_drive_speed", "tuned_load_sensing", "tuned_pump_margin_pid", "learned_pump",
-            "learned_pump_valves", "learned_drive_speed", "ideal_bound",
+            "learned_pump_valves", "learned_drive_speed", "oracle_pump", "oracle_pump_valves",
+            "oracle_drive_speed", "ideal_bound",
         ],
         min_length=1,
     )  # fmt: skip

@@ -1,11 +1,12 @@
 """A policy checkpoint run as a controller over a tracking cycle: ``excavator-gym evaluate``, and
-the ``eval.json`` that training writes.
+the ``eval.json`` that training writes; and an oracle's schedule replayed the same way.
 
 A deterministic full-cycle episode from step 0, randomisation off, through the env's own step
 (:func:`excavator_env.envs.episode.run_episode`), recorded as ``simulate`` records a run:
 ``result.json`` (schema ``excavator-gym/result/v1``, ``kind: learned``, with the return and
 whether the episode terminated) and ``timeseries.csv``. :func:`run_learned` runs the shipped
-checkpoints of the benchmark's learned strategies the same way, their cycles in one batch.
+checkpoints of the benchmark's learned strategies the same way, their cycles in one batch;
+:func:`run_oracle` replays the oracles' shipped schedules (:mod:`baselines.oracle`).
 """
 
 from __future__ import annotations
@@ -25,12 +26,14 @@ from safetensors import SafetensorError
 
 from baselines import STRATEGIES
 from baselines.learned import checkpoint_dir
+from baselines.oracle import check_conditions, load_oracle, schedule_episode, schedule_table
 from controllers import policy
 from excavator_env.cycles import get_cycle
 from excavator_env.energy import LEDGER_KEYS, shares
 from excavator_env.envs.core import EnvParams, Excavator, default_params, with_references
 from excavator_env.envs.episode import run_episode
 from excavator_env.fingerprint import code_fingerprint
+from experiments.batch import stack
 from experiments.config import RunConfig
 from experiments.plots import plot_power_distribution, plot_strokes
 from experiments.simulate import (
@@ -189,8 +192,8 @@ def load_shipped(
 
 @partial(jax.jit, static_argnums=0)
 def _episodes(core: Excavator, params: EnvParams, controller: policy.PolicyParams):
-    """:func:`_episode` of each params of a batch (leading axis), one controller."""
-    return jax.vmap(lambda p: _episode(core, p, controller))(params)
+    """:func:`_episode` of each (params, controller) pair of a batch (leading axis)."""
+    return jax.vmap(lambda p, c: _episode(core, p, c))(params, controller)
 
 
 def _padded(params: EnvParams, n_steps: int) -> EnvParams:
@@ -203,30 +206,73 @@ def _padded(params: EnvParams, n_steps: int) -> EnvParams:
     return with_references(params, pad(params.x_ref), pad(params.v_ref), params.cycle_steps)
 
 
-def run_learned(configs: list[RunConfig]) -> list[Run]:
-    """A learned strategy's episodes on one machine: its shipped checkpoint as a controller in
-    the env's own compiled loop (:func:`_episode`), on the observation it was trained on, from
-    each config's cycle start with randomisation off and the config's operator gains; the cycles
-    padded into one vmapped program."""
-    loaded = []
-    for config in configs:
-        core, params, controller, _ = load_shipped(
-            config.strategy, config.machine.name, config.cycle,
-            (config.integrator.control_dt, config.integrator.sim_dt),
-        )  # fmt: skip
-        operator = operator_params(config, params.machine)
-        loaded.append((core, eqx.tree_at(lambda p: p.operator, params, operator), controller))
-    n_max = max(params.x_ref.shape[0] for _, params, _ in loaded)
-    batch = jax.tree.map(lambda *leaves: jnp.stack(leaves),
-                         *(_padded(params, n_max) for _, params, _ in loaded))  # fmt: skip
-    core, _, controller = loaded[0]  # one strategy and machine: one checkpoint, one core's step
-    episodes = _episodes(core, batch, controller)
+def _stacked(params: list[EnvParams]) -> EnvParams:
+    """One batch (leading axis) of ``params`` (:func:`experiments.batch.stack`: any machines),
+    their references padded to the longest."""
+    n_max = max(p.x_ref.shape[0] for p in params)
+    return stack([_padded(p, n_max) for p in params])
+
+
+def _env_params(config: RunConfig, params: EnvParams) -> EnvParams:
+    """``params`` with the config's operator gains."""
+    return eqx.tree_at(lambda p: p.operator, params, operator_params(config, params.machine))
+
+
+def _runs(configs: list[RunConfig], episodes: dict[str, Any]) -> list[Run]:
+    """The :class:`Run` of each config of a batch of episodes (leading axis, config order)."""
     runs = []
     for k, config in enumerate(configs):
         series = host_series(jax.tree.map(lambda leaf, k=k: leaf[k], episodes))
         cycle = get_cycle(config.cycle, build_machine(config), config.integrator.control_dt)
         runs.append(_episode_run(config, cycle, series))
     return runs
+
+
+def run_learned(configs: list[RunConfig]) -> list[Run]:
+    """A learned strategy's episodes: each config's machine's shipped checkpoint as a
+    controller in the env's own compiled loop (:func:`_episode`), on the observation it was
+    trained on, from the cycle's start with randomisation off and the config's operator gains;
+    every machine and cycle in one vmapped program."""
+    loaded = []
+    for config in configs:
+        core, params, controller, _ = load_shipped(
+            config.strategy, config.machine.name, config.cycle,
+            (config.integrator.control_dt, config.integrator.sim_dt),
+        )  # fmt: skip
+        loaded.append((core, _env_params(config, params), controller))
+    batch = _stacked([params for _, params, _ in loaded])
+    controllers = stack([controller for *_, controller in loaded])
+    core = loaded[0][0]  # one strategy: one circuit and action mode; the machine is in params
+    return _runs(configs, _episodes(core, batch, controllers))
+
+
+@partial(jax.jit, static_argnums=0)
+def _schedule_episodes(core: Excavator, params: EnvParams, tables: jax.Array):
+    """:func:`baselines.oracle.schedule_episode` of each (params, table) pair of a batch."""
+    return jax.vmap(lambda p, table: schedule_episode(core, p, table))(params, tables)
+
+
+def run_oracle(configs: list[RunConfig]) -> list[Run]:
+    """An oracle's shipped schedules (:func:`baselines.oracle.load_oracle`), each on its own
+    machine and cycle, replayed in the env's own loop as :func:`run_learned` runs a policy; all
+    in one vmapped program."""
+    strategy = STRATEGIES[configs[0].strategy]
+    cores, params, tables = [], [], []
+    for config in configs:
+        check_conditions(config.integrator.control_dt, config.integrator.sim_dt,
+                         config.operator.model_dump())  # fmt: skip
+        core = Excavator.make(config.machine.name, strategy.circuit, config.cycle,
+                              strategy.action_mode, control_dt=config.integrator.control_dt,
+                              sim_dt=config.integrator.sim_dt)  # fmt: skip
+        p = _env_params(config, core.default_params)
+        entry = load_oracle(config.strategy, config.machine.name, config.cycle)
+        knots = jnp.asarray(entry["knots"])
+        cores.append(core)
+        params.append(p)
+        tables.append(schedule_table(strategy.action_mode, p.x_ref.shape[0], knots))
+    n_max = max(t.shape[0] for t in tables)
+    tables = jnp.stack([jnp.pad(t, ((0, n_max - t.shape[0]), (0, 0)), mode="edge") for t in tables])
+    return _runs(configs, _schedule_episodes(cores[0], _stacked(params), tables))
 
 
 def _episode_run(config: RunConfig, cycle: Any, series: dict[str, Any]) -> Run:

@@ -232,9 +232,10 @@ def plot_learned_commands(
     title: str,
 ) -> None:
     """Each learned strategy's pump command and margin over the cycle beside its tuned
-    constant's: ``panels[learned][name] = (t [s], command, margin [Pa])`` for the learned
-    strategy and the tuned constant it is compared with; ``command_labels[learned]`` names the
-    command and its unit. One row per learned strategy: command (left), margin (right)."""
+    constant's and its oracle's: ``panels[learned][name] = (t [s], command, margin [Pa])`` for
+    the learned strategy, the tuned constant it is compared with and its oracle;
+    ``command_labels[learned]`` names the command and its unit. One row per learned strategy:
+    command (left), margin (right)."""
     fig, axes = plt.subplots(len(panels), 2, figsize=(12, 2.6 * len(panels)), squeeze=False)
     for row, (learned, lines) in zip(axes, panels.items(), strict=True):
         for name, (t, command, margin) in lines.items():

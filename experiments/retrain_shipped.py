@@ -1,17 +1,19 @@
-"""Regenerate the shipped artefacts that rest on the plant: the learned policies and the tuned
-constants (issue 14 item 7). Run it after any change to the plant, the operator or the default
-``sim_dt`` (the plant's code fingerprint, :func:`excavator_env.fingerprint.code_fingerprint`,
-changes; the re-evaluation tests then name every artefact made on the old plant).
+"""Regenerate the shipped artefacts that rest on the plant: the tuned constants, the oracles and
+the learned policies (issue 14 item 7). Run it after any change to the plant, the operator or
+the default ``sim_dt`` (the plant's code fingerprint,
+:func:`excavator_env.fingerprint.code_fingerprint`, changes; the re-evaluation tests then name
+every artefact made on the old plant).
 
-    python experiments/retrain_shipped.py                      # every policy, then the constants
-    python experiments/retrain_shipped.py --only learned_pump/jcb_micro --skip-tuned
+    python experiments/retrain_shipped.py          # the constants, the oracles, every policy
+    python experiments/retrain_shipped.py --only learned_pump/jcb_micro --skip-tuned --skip-oracles
 
 Each policy trains from its config ``experiments/configs/train/learned/<strategy>_<machine>.yaml``
 into ``runs/retrain/<strategy>_<machine>/`` (``excavator-gym train``); what ships, in
 ``baselines/policies/<strategy>/<machine>/``, is that run's ``best/`` checkpoint (least input on
 the training cycle within the tracking budget), its ``eval.json``, the resolved config and
 ``training.json`` (wall time, steps, the plant fingerprint, the machine it ran on). The tuned
-constants are rerun by ``experiments/tune_constants.py``.
+constants are rerun by ``experiments/tune_constants.py`` and the oracles, which start from
+them, by ``experiments/oracles.py`` (``baselines/oracles.json``).
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ import yaml
 
 from baselines import LEARNED
 from baselines.learned import CONFIG_FILE, EVALUATION_FILE, checkpoint_dir, train_config_path
+from baselines.oracle import ORACLE_FILE
 from baselines.tuned import TUNED_FILE
 from controllers.policy import METADATA_FILE, WEIGHTS_FILE
 from excavator_env.fingerprint import code_fingerprint
@@ -83,6 +86,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--only", nargs="*", default=None, metavar="STRATEGY/MACHINE",
                         help="retrain just these policies")  # fmt: skip
     parser.add_argument("--skip-tuned", action="store_true", help="leave the tuned constants")
+    parser.add_argument("--skip-oracles", action="store_true", help="leave the oracles")
     parser.add_argument("--work-dir", default="runs/retrain", help="training run directories")
     args = parser.parse_args(argv)
     every = [f"{s}/{m}" for s in LEARNED for m in MACHINES]
@@ -92,6 +96,9 @@ def main(argv: list[str] | None = None) -> None:
             parser.error(f"--only: unknown {name!r}; known: {every}")
     if not args.skip_tuned:
         subprocess.run([sys.executable, "experiments/tune_constants.py", "--out", str(TUNED_FILE)],
+                       check=True, env={**os.environ, "PYTHONPATH": "."})  # fmt: skip
+    if not args.skip_oracles:
+        subprocess.run([sys.executable, "experiments/oracles.py", "--out", str(ORACLE_FILE)],
                        check=True, env={**os.environ, "PYTHONPATH": "."})  # fmt: skip
     for name in chosen:
         strategy, machine = name.split("/")

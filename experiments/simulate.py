@@ -18,6 +18,7 @@ from jax import numpy as jnp
 import excavator_env
 from baselines import STRATEGIES
 from baselines.learned import POLICY_DIR, checkpoint_dir
+from baselines.oracle import ORACLE_METHOD, load_oracle, shipped_fingerprint
 from baselines.tuned import TUNED_ON, Controls, load_tuned, within_budget
 from controllers import operator
 from excavator_env.circuits import get_circuit
@@ -135,10 +136,11 @@ def run_simulation(config: RunConfig) -> Run:
     control_dt, sim_dt = config.integrator.control_dt, config.integrator.sim_dt
     n_sub = n_substeps(control_dt, sim_dt)
     kind = CYCLE_KINDS[config.cycle]
-    if STRATEGIES[config.strategy].kind == "learned":
-        from experiments.evaluate import run_learned  # it builds on this module
+    if STRATEGIES[config.strategy].kind in ("learned", "oracle"):
+        from experiments.evaluate import run_learned, run_oracle  # they build on this module
 
-        return run_learned([config])[0]
+        run = run_learned if STRATEGIES[config.strategy].kind == "learned" else run_oracle
+        return run([config])[0]
     if kind == "tracking":
         inp = tracking_inputs(config)
         _, _, series = simulate_cycle(
@@ -214,8 +216,9 @@ def result_record(run: Run, config_sha256: str) -> dict:
     }
     if record["tracking"] is not None:
         record["within_tracking_budget"] = within_budget(record["tracking"])
-    if strategy.kind == "learned":  # an env episode, which may terminate
-        record["learned"] = learned_fields(run)
+    if strategy.kind in ("learned", "oracle"):  # an env episode, which may terminate
+        fields = learned_fields if strategy.kind == "learned" else oracle_fields
+        record[strategy.kind] = fields(run)
         record["duration_s"] = len(run.series["x"]) * cfg.integrator.control_dt
         record["terminated"] = bool(np.any(run.series["terminated"]))
         record["within_tracking_budget"] &= not record["terminated"]
@@ -238,6 +241,20 @@ def learned_fields(run: Run) -> dict:
         "algorithm": meta["algorithm"], "trained_steps": meta["trained_steps"],
         "trained_on": meta["cycle"], "held_out": run.config.cycle != meta["cycle"],
         "code_fingerprint": meta["code_fingerprint"],
+    }  # fmt: skip
+
+
+def oracle_fields(run: Run) -> dict:
+    """What an oracle's record says of its search (:mod:`experiments.oracles`): the input it
+    found (replayed here), each start's best within the budget, their spread, and the search's
+    size."""
+    cfg = run.config
+    entry = load_oracle(cfg.strategy, cfg.machine.name, cfg.cycle)
+    return {
+        "found_input_J": entry["input_J"], "starts": entry["starts"],
+        "spread_J": entry["spread_J"], "generations": entry["generations"],
+        "evaluations": entry["evaluations"], "knots": len(entry["knots"]),
+        "code_fingerprint": shipped_fingerprint(), "method": ORACLE_METHOD,
     }  # fmt: skip
 
 

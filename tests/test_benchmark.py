@@ -9,7 +9,7 @@ import sys
 
 import pytest
 
-from baselines import BASELINES, BOUND, LEARNED, STRATEGIES
+from baselines import BASELINES, BOUND, LEARNED, ORACLES, STRATEGIES, commands
 from baselines.learned import EVALUATION_FILE, checkpoint_dir
 from baselines.tuned import TUNED_FILE, TUNED_ON
 from experiments.benchmark import run_benchmark, write_benchmark
@@ -39,9 +39,9 @@ def _case(records, machine, cycle, strategy):
 def test_the_default_benchmark_covers_every_strategy_machine_and_cycle(benchmark):
     _, records, _ = benchmark
     cases = {(r["machine"], r["cycle"], r["strategy"]) for r in records}
-    assert len(cases) == len(records) == 2 * 2 * 11
-    assert set(BASELINES) | set(LEARNED) <= {r["strategy"] for r in records}
-    assert {r["kind"] for r in records} == {"baseline", "reference", "learned", "bound"}
+    assert len(cases) == len(records) == 2 * 2 * 14
+    assert set(BASELINES) | set(LEARNED) | set(ORACLES) <= {r["strategy"] for r in records}
+    assert {r["kind"] for r in records} == {"baseline", "reference", "learned", "oracle", "bound"}
 
 
 def test_every_run_tracks_within_the_bound_and_closes_its_ledger(benchmark):
@@ -57,7 +57,8 @@ def test_every_run_tracks_within_the_bound_and_closes_its_ledger(benchmark):
         assert r["tracking"]["max_share_of_stroke"] <= TRACKING_MAX, name
 
 
-# [-] of input: the tuning ran 40 settings in one batch, the benchmark two cycles in another;
+# [-] of input: the tuning ran 40 settings in one batch, the benchmark both machines x cycles of
+# the baseline and the tuned constant in another;
 # batched float32 rollouts agree to about 1e-5 (tests/envs: batched == looped)
 REPLAY_RTOL = 1e-4
 
@@ -130,6 +131,9 @@ def test_the_env_episode_and_the_benchmark_record_agree(benchmark, strategy):
 # batched program's float32 differences (about 1e-5) into its commands; measured 2.1e-4 between
 # the benchmark's two-cycle batch and the recorded single episode (learned_pump_valves, jcb_micro)
 LEARNED_REPLAY_RTOL = 1e-3
+# [-] of input: the search scored each schedule in a batch of 192-256 candidates, the benchmark
+# replays it in a batch of two cycles (batched against looped steps: about 2e-4, as above)
+ORACLE_REPLAY_RTOL = 1e-3
 # [share of stroke] the tracking figures of the same replay
 REEVALUATION_TRACKING_ATOL = 1e-4
 
@@ -156,6 +160,34 @@ def test_each_shipped_policy_reevaluates_to_its_recorded_evaluation(benchmark):
                     recorded["tracking"][key], abs=REEVALUATION_TRACKING_ATOL
                 ), (strategy, machine, key)
             assert row["within_tracking_budget"] and not row["terminated"]
+
+
+def _bounded_by(records, oracle, machine, cycle):
+    """The rows an oracle bounds: on its circuit, machine and cycle, commanding no more than it
+    does (:func:`baselines.commands`), within the tracking budget."""
+    circuit = STRATEGIES[oracle].circuit
+    return [r for r in _simulated(records)
+            if (r["machine"], r["cycle"]) == (machine, cycle) and r["within_tracking_budget"]
+            and STRATEGIES[r["strategy"]].circuit == circuit
+            and commands(r["strategy"]) <= commands(oracle)]  # fmt: skip
+
+
+def test_no_strategy_beats_its_oracle(benchmark):
+    """Each oracle replays its search's best within the budget, and no row it bounds spends
+    less (issue 14 item 4: a strategy below its oracle means the oracle has not converged)."""
+    config, records, _ = benchmark
+    for oracle in ORACLES:
+        for machine in config.machines:
+            for cycle in config.cycles:
+                row = _case(records, machine, cycle, oracle)
+                name = (oracle, machine, cycle)
+                assert row["within_tracking_budget"], (*name, row["tracking"])
+                found = row["oracle"]["found_input_J"]
+                replayed = row["energy_J"]["input"]
+                assert replayed == pytest.approx(found, rel=ORACLE_REPLAY_RTOL), name
+                floor = row["energy_J"]["input"] * (1.0 - ORACLE_REPLAY_RTOL)
+                for other in _bounded_by(records, oracle, machine, cycle):
+                    assert other["energy_J"]["input"] >= floor, (other["strategy"], *name)
 
 
 def test_open_centre_takes_more_input_than_load_sensing(benchmark):
@@ -208,7 +240,7 @@ def test_the_run_directory_and_its_report(benchmark, tmp_path):
     assert len([n for n in images if n.startswith("energy_tracking_")]) == 4
     assert len([n for n in images if n.startswith("learned_commands_")]) == 4
     kinds = {row.split(",")[3] for row in (tmp_path / "results.csv").read_text().splitlines()[1:]}
-    assert kinds == {"baseline", "reference", "learned", "bound"}
+    assert kinds == {"baseline", "reference", "learned", "oracle", "bound"}
     csv_lines = (tmp_path / "results.csv").read_text().strip().splitlines()
     assert len(csv_lines) == 1 + len(records)
 

@@ -7,12 +7,15 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from controllers import operator, pump_margin
+from baselines import DEFAULT_STRATEGY
+from controllers import pump_margin
 from excavator_env.circuits import electro_hydraulic, load_sensing, open_centre
 from excavator_env.cycles import get_cycle
 from excavator_env.cycles.jcmas import inverse_kinematics
 from excavator_env.params import MACHINES, get_machine
-from excavator_env.rollout import SETTLE_INTERVALS, settle, simulate_cycle, simulate_open_loop
+from excavator_env.rollout import SETTLE_INTERVALS, settle, simulate_open_loop
+from experiments.benchmark import run_batch
+from experiments.config import RunConfig
 from tests.conftest import CONTROL_DT, DEFAULT_SUBSTEPS, assert_ledgers_agree
 
 CYCLES = ("jcmas_digging", "jcmas_levelling")
@@ -43,28 +46,23 @@ def runs(cycle_runs):
         )
         for (name, n), (cycle, ledger, series) in cycle_runs.items()
     }
-    for machine_name, circuit_name in CASES:
-        machine = get_machine(machine_name)
-        circuit, pump_law = CIRCUITS[circuit_name]
-        gains = operator.default_params(machine, circuit_name)
-        pump_params = None if pump_law is None else pump_law.default_params(machine, machine_name)
-        for name in CYCLES:
-            cycle = get_cycle(name, machine, CONTROL_DT)
-            theta0 = jnp.asarray(inverse_kinematics(machine.linkage, cycle.waypoints[0]))
-            subs = (DEFAULT_SUBSTEPS, 2 * DEFAULT_SUBSTEPS)
-            for n_sub in subs if name == "jcmas_digging" else subs[:1]:
-                _, ledger, series = simulate_cycle(
-                    circuit, machine, gains, jnp.asarray(cycle.x_ref),
-                    jnp.asarray(cycle.v_ref), theta0, jnp.asarray(machine.drive.speed_nominal),
-                    CONTROL_DT, n_sub, pump_law, pump_params,
-                )  # fmt: skip
-                out[(machine_name, circuit_name, name, n_sub)] = (
-                    cycle,
-                    {k: float(v) for k, v in ledger.items()},
-                    np.asarray(series["x"]),
-                    np.asarray(series["p_pump"]),
-                    np.asarray(series["ledger_step"]["hoses"]),
-                )
+    # one vmapped program per circuit and step (experiments.benchmark.run_batch): both machines
+    # and cycles in one batch
+    for circuit_name in CIRCUITS:
+        for n_sub in (DEFAULT_SUBSTEPS, 2 * DEFAULT_SUBSTEPS):
+            keys = [
+                (m, circuit_name, name, n_sub)
+                for m, c in CASES
+                if c == circuit_name
+                for name in CYCLES
+                if n_sub == DEFAULT_SUBSTEPS or name == "jcmas_digging"
+            ]
+            configs = [RunConfig(machine={"name": m}, strategy=DEFAULT_STRATEGY[c], cycle=name,
+                                 integrator={"sim_dt": CONTROL_DT / n})
+                       for m, c, name, n in keys]  # fmt: skip
+            for key, run in zip(keys, run_batch(configs), strict=True):
+                out[key] = (run.cycle, run.ledger, run.series["x"], run.series["p_pump"],
+                            run.series["energy_hoses"])  # fmt: skip
     return out
 
 

@@ -1,6 +1,9 @@
 """``casoli_table3``, seed 002's open-loop spool cycle, on every machine and circuit: the schedule
 is Table 3's, each actuator moves the way its column says, and the ledger closes and converges."""
 
+from functools import partial
+
+import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -8,6 +11,7 @@ import pytest
 from excavator_env.cycles.casoli import PERIOD, table3
 from excavator_env.params import MACHINES, get_machine
 from excavator_env.rollout import simulate_spool_cycle
+from experiments.batch import stack
 from tests.conftest import CONTROL_DT, DEFAULT_SUBSTEPS, assert_ledgers_agree
 from tests.test_excavator_circuits import CIRCUITS, LEDGER_CLOSURE
 
@@ -22,26 +26,38 @@ STILL = 0.02
 SETTLE = 0.5  # [s] each column is judged after this, once the last column's spools have closed
 
 
+@partial(jax.jit, static_argnames=("circuit", "n_sub", "pump_law"))
+def _batched(circuit, machines, spool, theta0, speed, n_sub, pump_law, pump_params):
+    """Ledgers and series of :func:`simulate_spool_cycle` for a batch of machines."""
+
+    def one(machine, th, sp, pp):
+        return simulate_spool_cycle(circuit, machine, spool, th, sp, CONTROL_DT, n_sub, pump_law,
+                                    pp)[1:]  # fmt: skip
+
+    return jax.vmap(one)(machines, theta0, speed, pump_params)
+
+
 @pytest.fixture(scope="module")
 def runs():
-    """(machine, circuit, substeps) -> (ledger, strokes)."""
+    """(machine, circuit, substeps) -> (ledger, strokes); both machines in one vmapped program
+    per circuit and step (experiments.batch.stack)."""
     cycle = table3(CONTROL_DT)
+    machines = [get_machine(m) for m in MACHINES]
     out = {}
-    for machine_name in MACHINES:
-        machine = get_machine(machine_name)
-        for circuit_name, (circuit, pump_law) in CIRCUITS.items():
-            pump_params = (
-                None if pump_law is None else pump_law.default_params(machine, machine_name)
-            )
-            for n_sub in (DEFAULT_SUBSTEPS, 2 * DEFAULT_SUBSTEPS):
-                _, ledger, series = simulate_spool_cycle(
-                    circuit, machine, jnp.asarray(cycle.spool), cycle.start_angles(machine),
-                    jnp.asarray(machine.drive.speed_nominal), CONTROL_DT, n_sub, pump_law,
-                    pump_params,
-                )  # fmt: skip
+    for circuit_name, (circuit, pump_law) in CIRCUITS.items():
+        pump_params = stack([None if pump_law is None else pump_law.default_params(m, name)
+                             for m, name in zip(machines, MACHINES, strict=True)])  # fmt: skip
+        theta0 = jnp.stack([cycle.start_angles(m) for m in machines])
+        speed = jnp.stack([jnp.asarray(m.drive.speed_nominal) for m in machines])
+        for n_sub in (DEFAULT_SUBSTEPS, 2 * DEFAULT_SUBSTEPS):
+            ledgers, series = jax.device_get(_batched(
+                circuit, stack(machines), jnp.asarray(cycle.spool), theta0, speed, n_sub,
+                pump_law, pump_params,
+            ))  # fmt: skip
+            for k, machine_name in enumerate(MACHINES):
                 out[(machine_name, circuit_name, n_sub)] = (
-                    {k: float(v) for k, v in ledger.items()},
-                    np.asarray(series["x"]),
+                    {key: float(v[k]) for key, v in ledgers.items()},
+                    np.asarray(series["x"][k]),
                 )
     return out
 

@@ -1,6 +1,7 @@
 # The default benchmark (`excavator-gym benchmark`): every baseline, the flow-matching reference,
 # the tuned constants (tuned on digging, replayed on levelling: baselines/tuned.py), the learned
-# policies (trained on digging, levelling held out: baselines/learned.py) and the ideal bound, on
+# policies (trained on digging, levelling held out: baselines/learned.py), the oracles (the best
+# schedule of each channel found knowing the cycle: baselines/oracle.py) and the ideal bound, on
 # both machines and both JCMAS cycles. Schema: experiments/config.py
 # (BenchmarkConfig); unknown keys are errors.
 machines: [jcb_micro, casoli_9t]
@@ -15,6 +16,9 @@ strategies:
   - learned_pump             # learned: a policy sets the EH pump's displacement
   - learned_pump_valves      # learned: a policy sets the displacement and the spools
   - learned_drive_speed      # learned: a policy sets the open-centre drive speed
+  - oracle_pump              # oracle: the EH displacement schedule found knowing the cycle
+  - oracle_pump_valves       # oracle: displacement and spool-gain schedules
+  - oracle_drive_speed       # oracle: the open-centre drive-speed schedule
   - ideal_bound              # bound: gross positive actuator work, lossless supply
 cycles: [jcmas_digging, jcmas_levelling]
 integrator:

@@ -1,0 +1,82 @@
+"""The oracles' schedules (baselines/oracle.py) and the shipped search results (issue 14 item 4);
+that no strategy beats its oracle is tested on the benchmark's rows (tests/test_benchmark.py)."""
+
+import numpy as np
+import pytest
+from jax import numpy as jnp
+
+from baselines import ORACLES, STRATEGIES
+from baselines.oracle import (
+    ORACLE_FILE,
+    SCHEDULE_KNOTS,
+    controller,
+    interpolation,
+    load_oracle,
+    schedule_table,
+    shipped_fingerprint,
+)  # fmt: skip
+from excavator_env.envs.core import OBS_OPERATOR_SPOOL, OBS_SIZE, Excavator
+from excavator_env.fingerprint import code_fingerprint
+from excavator_env.params import MACHINES
+from experiments.config import RunConfig
+from experiments.oracles import CYCLES, starts_of
+
+EXACT = 1e-6  # [-] float32 rounding of a linear interpolation of values in [0, 1]
+
+
+def test_the_schedule_interpolates_its_knots_linearly():
+    w = interpolation(101, 6)
+    assert np.allclose(w.sum(axis=1), 1.0) and np.all(w >= 0.0)
+    knots = np.array([0.0, 1.0, 0.5, 0.5, 0.2, 0.9])
+    values = w @ knots
+    assert values[0] == knots[0] and values[-1] == knots[-1]
+    assert values[20] == pytest.approx(knots[1], abs=EXACT)  # knot 1 sits at step 20 of 100
+    assert values[10] == pytest.approx(0.5 * (knots[0] + knots[1]), abs=EXACT)
+
+
+def test_the_controller_maps_the_schedule_onto_the_action():
+    n = 50
+    core = Excavator.make("jcb_micro", "electro_hydraulic", "jcmas_digging", "pump_valves")
+    knots = jnp.concatenate([jnp.full(SCHEDULE_KNOTS["pump"][0], 0.25),
+                             jnp.full(sum(SCHEDULE_KNOTS["pump_valves"][1:]), 0.5)])  # fmt: skip
+    act, step = controller(core, schedule_table("pump_valves", n, knots))
+    obs = jnp.zeros(OBS_SIZE).at[OBS_OPERATOR_SPOOL].set(jnp.array([0.4, -0.2, 0.9]))
+    action, step = act(step, obs)
+    assert int(step) == 1
+    np.testing.assert_allclose(action, [-0.5, 0.6, -0.3, 1.0], atol=EXACT)  # 0.9 x 1.5 clipped
+
+
+@pytest.mark.parametrize("oracle", ORACLES)
+def test_each_shipped_oracle_is_found_on_this_plant_from_three_starts(oracle):
+    assert shipped_fingerprint() == code_fingerprint(), (
+        f"{ORACLE_FILE} was found on plant code {shipped_fingerprint()}, the plant is "
+        f"{code_fingerprint()}: run python experiments/retrain_shipped.py"
+    )
+    mode = STRATEGIES[oracle].action_mode
+    for machine in MACHINES:
+        for cycle in CYCLES:
+            entry = load_oracle(oracle, machine, cycle)
+            assert len(entry["knots"]) == sum(SCHEDULE_KNOTS[mode])
+            assert set(entry["starts"]) == set(starts_of(oracle))
+            found = [s["input_J"] for s in entry["starts"].values() if s is not None]
+            assert entry["input_J"] == min(found)
+            assert entry["spread_J"] == pytest.approx(max(found) - min(found))
+
+
+@pytest.mark.parametrize(
+    ("section", "named"),
+    [({"integrator": {"sim_dt": 0.001}}, "integrator.sim_dt"),
+     ({"operator": {"gain": 5.0}}, "operator.gain")],
+)  # fmt: skip
+def test_a_replay_under_other_conditions_than_the_search_is_refused(section, named):
+    from experiments.evaluate import run_oracle
+
+    config = RunConfig(machine={"name": "jcb_micro"}, strategy="oracle_pump",
+                       cycle="jcmas_digging", **section)  # fmt: skip
+    with pytest.raises(ValueError, match=named):
+        run_oracle([config])
+
+
+def test_an_oracle_missing_from_the_shipped_file_is_named():
+    with pytest.raises(ValueError, match="no oracle oracle_pump/jcb_micro/casoli_table3"):
+        load_oracle("oracle_pump", "jcb_micro", "casoli_table3")
