@@ -34,6 +34,7 @@ from jax import numpy as jnp
 
 from excavator_env.envs.core import OBS_OPERATOR_SPOOL, EnvParams, Excavator
 from excavator_env.envs.episode import Act, run_episode
+from excavator_env.fingerprint import code_fingerprint
 
 ORACLE_FILE = Path(__file__).parent / "oracles.json"
 ORACLE_SCHEMA = "excavator-gym/oracles/v1"
@@ -102,18 +103,29 @@ def _shipped() -> dict:
 def load_oracle(strategy: str, machine: str, cycle: str) -> dict:
     """The shipped oracle entry of ``strategy`` on ``machine`` and ``cycle`` (its ``knots``,
     result and the spread of its starts); an error naming what is missing."""
+    from baselines import STRATEGIES
+
     data = _shipped()
     try:
-        return data["oracles"][strategy][machine][cycle]
+        entry = data["oracles"][strategy][machine][cycle]
     except KeyError as missing:
         raise ValueError(f"{ORACLE_FILE}: no oracle {strategy}/{machine}/{cycle} ({missing}); "
                          "run python experiments/oracles.py") from None  # fmt: skip
+    wanted = sum(SCHEDULE_KNOTS[STRATEGIES[strategy].action_mode])
+    if len(entry["knots"]) != wanted:
+        raise ValueError(f"{ORACLE_FILE}: {strategy}/{machine}/{cycle}: knots: "
+                         f"{len(entry['knots'])} values, the schedule takes {wanted}")  # fmt: skip
+    return entry
 
 
 def check_conditions(control_dt: float, sim_dt: float, operator_gains: dict) -> None:
-    """Refuse, by name, a replay under other step sizes or operator gains than the shipped
-    oracles were found under: their schedules are optimal for those only."""
+    """Refuse, by name, a replay on another plant, or under other step sizes or operator gains
+    than the shipped oracles were found under: their schedules are optimal for those only."""
     data = _shipped()
+    if data["code_fingerprint"] != code_fingerprint():
+        raise ValueError(f"{ORACLE_FILE}: code_fingerprint: found on plant code "
+                         f"{data['code_fingerprint']!r}, the plant is {code_fingerprint()!r}; "
+                         "run python experiments/retrain_shipped.py")  # fmt: skip
     for key, value in (("control_dt", control_dt), ("sim_dt", sim_dt)):
         if value != data[key]:
             raise ValueError(f"integrator.{key}: the oracles in {ORACLE_FILE} were found at "

@@ -5,7 +5,8 @@
 For each learned strategy, machine and cycle: its input and tracking, each tuned constant on its
 channel (input, tracking, the learned row's difference), its oracle, the share of the oracle's
 saving over the tuned constant that the policy captures (scored where that saving is at least
-:data:`SCORED_SAVING`), and whether each target holds. Printed as Markdown (docs/learning.md).
+:data:`SCORED_SAVING`), and whether each target holds; then each oracle's search (the best of
+each start, their spread). Printed as Markdown (docs/learning.md).
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import argparse
 import json
 
 from baselines import LEARNED, STRATEGIES
+from baselines.oracle import ORACLE_FILE
 from baselines.tuned import TUNED_ON
 
 TARGET_SAVING = 0.05  # [-] issue 14: a learned row at least 5 % below its tuned constant
@@ -96,16 +98,45 @@ HEADER = ["learned", "machine", "cycle", "input kJ", "RMS / max %", "tuned const
           "oracle's saving captured", "target vs tuned", "target vs oracle"]  # fmt: skip
 
 
+ORACLE_HEADER = ["oracle", "machine", "cycle", "input kJ", "RMS / max %", "best per start kJ",
+                 "spread kJ", "generations", "evaluations", "search s"]  # fmt: skip
+
+
+def oracle_rows(oracles: dict) -> list[list[str]]:
+    """One row per shipped oracle (``baselines/oracles.json``): what it found, each start's
+    best within the budget, their spread and the search's size."""
+    rows = []
+    for oracle, machines in oracles.items():
+        for machine, cycles in machines.items():
+            for cycle, e in cycles.items():
+                starts = ", ".join(f"{name} " + ("-" if b is None else f"{b['input_J'] / 1e3:.2f}")
+                                   for name, b in e["starts"].items())  # fmt: skip
+                tracking = (f"{100 * e['rms_share_of_stroke']:.2f} / "
+                            f"{100 * e['max_share_of_stroke']:.2f}")  # fmt: skip
+                rows.append([oracle, machine, cycle, f"{e['input_J'] / 1e3:.2f}", tracking,
+                             starts, f"{e['spread_J'] / 1e3:.2f}", str(e["generations"]),
+                             str(e["evaluations"]), f"{e['wall_s']:.0f}"])  # fmt: skip
+    return rows
+
+
+def _markdown(header: list[str], rows: list[list[str]]) -> None:
+    print("| " + " | ".join(header) + " |")
+    print("|" + "---|" * len(header))
+    for row in rows:
+        print("| " + " | ".join(row) + " |")
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("results", help="a benchmark's results.json")
+    parser.add_argument("--oracles", default=str(ORACLE_FILE), help="the oracles' search file")
     args = parser.parse_args(argv)
     with open(args.results) as fh:
         records = json.load(fh)
-    print("| " + " | ".join(HEADER) + " |")
-    print("|" + "---|" * len(HEADER))
-    for row in comparison_rows(records):
-        print("| " + " | ".join(row) + " |")
+    _markdown(HEADER, comparison_rows(records))
+    with open(args.oracles) as fh:
+        print()
+        _markdown(ORACLE_HEADER, oracle_rows(json.load(fh)["oracles"]))
 
 
 if __name__ == "__main__":

@@ -53,6 +53,7 @@ SEARCH_MARGIN = 2e-3  # [-] of the budget: the benchmark replays a schedule batc
 PENALTY = 10.0  # [-] per unit of relative budget excess: any excess costs more than it saves
 SIGMA_FROM_LAW = 0.15  # [-] CMA-ES step size from a law's schedule: a fifth of the knots' range
 SIGMA_RANDOM = 0.3  # [-] from a random schedule
+PUMP_REFINE = 0.2  # [-] of the step size on the pump knots from the pump oracle's schedule
 STARTS = ("baseline", "tuned", "random")
 POPSIZE = 64  # [-] per start: a batch of 192-256 episodes, where this CPU's throughput levels off
 GENERATIONS = 30  # [-] at most
@@ -127,7 +128,7 @@ def search(oracle: str, machine: str, cycle: str, generations: int, popsize: int
            patience: int, pump_oracle: dict | None = None, log=print) -> dict:  # fmt: skip
     """The oracle entry of one case: the best schedule over its starts (:func:`starts_of`;
     ``pump_oracle`` is the pump oracle's entry of the same case where one is needed) and each
-    start's best. Stops after ``generations``, or once the best has not improved by
+    start's best. Stops after ``generations``, or once no start's best has improved by
     :data:`PROGRESS` in ``patience`` generations."""
     import cma
 
@@ -138,22 +139,27 @@ def search(oracle: str, machine: str, cycle: str, generations: int, popsize: int
     x_base, reference_J = _law_knots(baseline, machine, cycle, s.action_mode)
     x_tuned, _ = _law_knots(s.against[0], machine, cycle, s.action_mode)
     rng = np.random.default_rng(seed)
-    starts = {"baseline": (x_base, SIGMA_FROM_LAW), "tuned": (x_tuned, SIGMA_FROM_LAW),
-              "random": (rng.uniform(0.0, 1.0, x_base.shape), SIGMA_RANDOM)}  # fmt: skip
+    every = np.ones(x_base.size)
+    starts = {"baseline": (x_base, SIGMA_FROM_LAW, every),
+              "tuned": (x_tuned, SIGMA_FROM_LAW, every),
+              "random": (rng.uniform(0.0, 1.0, x_base.shape), SIGMA_RANDOM, every)}  # fmt: skip
     if "oracle_pump" in starts_of(oracle):
         if pump_oracle is None:
             raise ValueError(f"{oracle}/{machine}/{cycle}: starts from oracle_pump's schedule; "
                              "find that first")  # fmt: skip
         x_pump = np.concatenate([pump_oracle["knots"], np.zeros(x_base.size - PUMP_KNOTS)])
-        starts["oracle_pump"] = (x_pump, SIGMA_FROM_LAW)
+        # a converged pump schedule sits on the budget's edge: refine it, explore the gains
+        stds = np.concatenate([np.full(PUMP_KNOTS, PUMP_REFINE), np.ones(x_base.size - PUMP_KNOTS)])
+        starts["oracle_pump"] = (x_pump, SIGMA_FROM_LAW, stds)
     names = tuple(starts)
     options = {"bounds": [0.0, 1.0], "seed": seed + 1, "verbose": -9, "popsize": popsize}
-    es = {name: cma.CMAEvolutionStrategy(x0, sigma, options) for name, (x0, sigma) in
-          starts.items()}  # fmt: skip
+    es = {name: cma.CMAEvolutionStrategy(x0, sigma, {**options, "CMA_stds": stds.tolist()})
+          for name, (x0, sigma, stds) in starts.items()}  # fmt: skip
     best: dict[str, dict | None] = {name: None for name in names}
     # each start's own point first: a search never ends above where it began
     candidates = {name: [starts[name][0]] for name in names}
-    evaluations, start_time, history = 0, time.perf_counter(), []
+    evaluations, start_time = 0, time.perf_counter()
+    history: dict[str, list[float]] = {name: [] for name in names}  # [J] each start's best
     for generation in range(generations + 1):
         if generation > 0:
             candidates = {name: es[name].ask() for name in names}
@@ -173,14 +179,17 @@ def search(oracle: str, machine: str, cycle: str, generations: int, popsize: int
                                   "rms_share_of_stroke": float(score["rms"][j]),
                                   "max_share_of_stroke": float(score["max"][j]),
                                   "knots": flat[j].tolist(), "generation": generation}  # fmt: skip
-        history.append(min((b["input_J"] for b in best.values() if b is not None), default=np.inf))
+        for name in names:
+            history[name].append(np.inf if best[name] is None else best[name]["input_J"])
         log(
             f"  generation {generation}: best within budget "
             + ", ".join(
                 f"{n} {'-' if best[n] is None else round(best[n]['input_J'])} J" for n in names
             )
         )
-        if generation >= patience and history[-1] > (1.0 - PROGRESS) * history[-1 - patience]:
+        if generation >= patience and not any(
+            h[-1] < (1.0 - PROGRESS) * h[-1 - patience] for h in history.values()
+        ):  # every start has stalled
             break
     found = [b for b in best.values() if b is not None]
     if not found:

@@ -1,7 +1,7 @@
 """Regenerate every figure in README.md and docs/ with the project's own commands, after a
 plant change.
 
-    python experiments/plot_docs.py --out docs/figures [--skip-training]
+    python experiments/plot_docs.py --out docs/figures [--skip-training] [--benchmark-only]
 
 Each figure comes from the command its doc names:
 
@@ -21,6 +21,9 @@ Each figure comes from the command its doc names:
 - ``jax_ppo_learning_curve.png`` (docs/learning.md): ``excavator-gym train`` on the shipped
   ``jax_ppo`` config, then ``experiments/plot_training.py`` (about 3 minutes on 2 cores; left out
   with ``--skip-training``).
+
+``--benchmark-only`` stops after the benchmark's figures and tables: what changes when only
+the strategies do (the plant's own figures stand while its code fingerprint does).
 
 Runs go to ``--runs`` (default ``runs/docs``, emptied first); only the figures are copied to
 ``--out``.
@@ -148,6 +151,7 @@ def main() -> None:
     parser.add_argument("--out", default="docs/figures")
     parser.add_argument("--runs", default="runs/docs")
     parser.add_argument("--skip-training", action="store_true")
+    parser.add_argument("--benchmark-only", action="store_true")
     args = parser.parse_args()
     os.makedirs(args.out, exist_ok=True)
     shutil.rmtree(args.runs, ignore_errors=True)  # every table from this code, none from a past run
@@ -159,6 +163,9 @@ def main() -> None:
     for name in LEARNING_FIGURES:
         shutil.copy(os.path.join(bench_dir, name), os.path.join(args.out, f"benchmark_{name}"))
     _script("experiments/comparison.py", os.path.join(bench_dir, "results.json"))
+    if args.benchmark_only:
+        print(f"figures written to {args.out}; paste the benchmark's table above into README.md")
+        return
 
     for figure, (machine, circuit, cycle, produced) in SIMULATIONS.items():
         run_dir = _run_dir(args.runs, machine, circuit, cycle)

@@ -83,6 +83,7 @@ class JaxPPO(_PPO):
     name: Literal["jax_ppo"]
     n_minibatches: int = Field(8, gt=0)
     reward_scale: float = Field(0.1, gt=0.0)  # [-] rewards times this for the value targets
+    actor_sees_phase: bool = True  # False: the actor is blind to the cycle's phase (PPOSettings)
     imitate: ImitateSection | None = None
 
 

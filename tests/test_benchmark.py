@@ -211,16 +211,17 @@ def test_the_ideal_bound_is_below_every_strategy(benchmark):
 
 
 def test_a_fresh_process_gives_identical_numbers(benchmark, tmp_path):
-    """The CLI in a new process, on a subset with the same batches, reproduces the records."""
+    """The CLI in a new process, on a subset with the same batch (both machines and cycles of
+    the LS pump as built and tuned), reproduces the records."""
     _, records, _ = benchmark
     out = tmp_path / "cli"
-    sets = ["machines=[jcb_micro]", "strategies=[classic_load_sensing,ideal_bound]"]
+    sets = ["strategies=[classic_load_sensing,tuned_load_sensing,ideal_bound]"]
     cmd = [sys.executable, "-m", "experiments.cli", "benchmark", "--out", str(out)]
     for item in sets:
         cmd += ["--set", item]
     subprocess.run(cmd, check=True, capture_output=True, text=True)
     again = json.loads((out / "results.json").read_text())
-    assert len(again) == 4
+    assert len(again) == 2 * 2 * 3
     for r in again:
         assert r == _case(records, r["machine"], r["cycle"], r["strategy"])
 

@@ -80,3 +80,30 @@ def test_a_replay_under_other_conditions_than_the_search_is_refused(section, nam
 def test_an_oracle_missing_from_the_shipped_file_is_named():
     with pytest.raises(ValueError, match="no oracle oracle_pump/jcb_micro/casoli_table3"):
         load_oracle("oracle_pump", "jcb_micro", "casoli_table3")
+
+
+def _shipped_with(monkeypatch, change):
+    import copy
+
+    import baselines.oracle as module
+
+    data = copy.deepcopy(module._shipped())
+    change(data)
+    monkeypatch.setattr(module, "_shipped", lambda: data)
+
+
+def test_a_schedule_of_the_wrong_length_is_named(monkeypatch):
+    def truncate(data):
+        data["oracles"]["oracle_pump"]["jcb_micro"]["jcmas_digging"]["knots"] = [0.5] * 3
+
+    _shipped_with(monkeypatch, truncate)
+    with pytest.raises(ValueError, match="knots: 3 values, the schedule takes 24"):
+        load_oracle("oracle_pump", "jcb_micro", "jcmas_digging")
+
+
+def test_an_oracle_found_on_another_plant_is_not_replayed(monkeypatch):
+    from baselines.oracle import check_conditions
+
+    _shipped_with(monkeypatch, lambda data: data.update(code_fingerprint="0" * 16))
+    with pytest.raises(ValueError, match="code_fingerprint: found on plant code '0000"):
+        check_conditions(0.02, 0.002, {})

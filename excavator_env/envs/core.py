@@ -60,6 +60,7 @@ TERMINAL_MARGIN = 1.0  # [-] a terminated episode returns at least this less tha
 OBS_SIZE = 3 + 3 + 6 + 2 + 2 + 3 * (1 + len(PREVIEW)) + 3 + 1
 OBS_PUMP_PRESSURE, OBS_LS_PRESSURE = 12, 13  # gauge, over EnvParams.pressure_scale
 OBS_OPERATOR_SPOOL = slice(OBS_SIZE - 4, OBS_SIZE - 1)  # the operator's spool commands
+OBS_CYCLE_PHASE = OBS_SIZE - 1  # step / cycle steps
 OBS_BOUND = 10.0  # [-] observations are clipped to +-this: finite bounds, far past physical values
 
 

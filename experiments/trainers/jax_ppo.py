@@ -25,7 +25,7 @@ from jax import Array
 from jax import numpy as jnp
 
 from controllers import policy
-from excavator_env.envs.core import OBS_SIZE, EnvParams, Excavator
+from excavator_env.envs.core import OBS_CYCLE_PHASE, OBS_SIZE, EnvParams, Excavator
 from excavator_env.envs.vector import autoreset_functions
 
 LOG_2PI_E = math.log(2.0 * math.pi * math.e)
@@ -55,6 +55,10 @@ class PPOSettings:
     reward_scale: float = 0.1  # [-] rewards are multiplied by this for the value targets
     obs_clip: float = 10.0  # [-] standardised observations clipped to +-this
     obs_epsilon: float = 1e-8  # [-] added to the running variance
+    # False: the actor never sees the cycle's phase (its input there is zero, and the shipped
+    # policy's weights from it are zero); the critic keeps it, as a return depends on the time
+    # left. A policy tied to the phase learns one cycle's timing instead of its pressures.
+    actor_sees_phase: bool = True
 
     @property
     def steps_per_iteration(self) -> int:
@@ -68,6 +72,7 @@ class ActorCritic(eqx.Module):
     critic: tuple[eqx.nn.Linear, ...]
     log_std: Array  # (action_size,)
     activation: str = eqx.field(static=True)
+    actor_blind: tuple[int, ...] = eqx.field(static=True, default=())  # observation entries
 
 
 def _mlp(key: Array, sizes: list[int], gains: list[float]) -> tuple[eqx.nn.Linear, ...]:
@@ -90,6 +95,7 @@ def make_agent(key: Array, obs_size: int, action_size: int, s: PPOSettings) -> A
         critic=_mlp(k_critic, [obs_size, *s.hidden, 1], [*hidden, 1.0]),
         log_std=jnp.full(action_size, s.log_std_init, jnp.float32),
         activation=s.activation,
+        actor_blind=() if s.actor_sees_phase else (OBS_CYCLE_PHASE,),
     )
 
 
@@ -100,8 +106,10 @@ def _forward(layers: tuple[eqx.nn.Linear, ...], activation: str, x: Array) -> Ar
 
 
 def _apply(agent: ActorCritic, obs: Array) -> tuple[Array, Array]:
-    """Action means (..., action_size) and values (...) of standardised observations."""
-    mean = _forward(agent.actor, agent.activation, obs)
+    """Action means (..., action_size) and values (...) of standardised observations; the
+    actor's input is zero at its blind entries."""
+    seen = obs.at[..., jnp.asarray(agent.actor_blind)].set(0.0) if agent.actor_blind else obs
+    mean = _forward(agent.actor, agent.activation, seen)
     return mean, _forward(agent.critic, agent.activation, obs)[..., 0]
 
 
@@ -136,9 +144,13 @@ def _standardise(s: PPOSettings, stats: ObsStats, obs: Array) -> Array:
 
 def policy_params(s: PPOSettings, agent: ActorCritic, stats: ObsStats) -> policy.PolicyParams:
     """The deterministic controller of one seed's agent (no seed axis): the actor's mean,
-    clipped as the env clips."""
+    clipped as the env clips; the weights from its blind entries zero, which is the same
+    function as zeroing those inputs."""
+    weights = [layer.weight.T for layer in agent.actor]
+    if agent.actor_blind:
+        weights[0] = weights[0].at[jnp.asarray(agent.actor_blind)].set(0.0)
     return policy.PolicyParams(
-        weights=tuple(layer.weight.T for layer in agent.actor),
+        weights=tuple(weights),
         biases=tuple(layer.bias for layer in agent.actor),
         obs_mean=stats.mean, obs_var=stats.var, activation=s.activation, output="clip",
         obs_clip=s.obs_clip, obs_epsilon=s.obs_epsilon,
