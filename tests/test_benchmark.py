@@ -165,9 +165,9 @@ def test_each_shipped_policy_reevaluates_to_its_recorded_evaluation(benchmark):
 # The env starts every episode from its standby at the drive's nominal speed, and so do the
 # oracles; a constant-speed rollout starts settled at its own speed. On casoli_9t (1,500 r/min
 # nominal, a 0.2 s lag and a 1,000 r/min/s ramp) the fall to the 1,000 r/min floor costs the
-# env 1.0 kJ of PAV bypass (0.61 % of digging's input, 0.93 % of levelling's); on jcb_micro (1,068
-# r/min nominal, 0.05 s) nothing measurable. So a rollout at another speed than nominal is
-# bounded by its oracle only up to that start.
+# env 1.1 kJ (experiments/start_speed.py: 0.61 % of digging's input over the rollout's, 0.93 % of
+# levelling's); on jcb_micro (1,068 r/min nominal, 0.05 s) nothing measurable. So a rollout at
+# another speed than nominal is bounded by its oracle only up to that start.
 START_SPEED_GAP = 0.01  # [-] of input
 STARTS_AT_ITS_OWN_SPEED = {"tuned_drive_speed"}
 
