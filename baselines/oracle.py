@@ -3,7 +3,8 @@
 An oracle frames what the hardware allows (issue 14 item 4): on one machine and one cycle, the
 schedule of a channel that spends the least input while the operator tracks within the
 tracking budget. ``experiments/oracles.py`` finds it by CMA-ES (``cma``) from three starts (the
-baseline's commands, the tuned constant's, a random schedule) and writes
+baseline's commands, the tuned constant's, a random schedule; with the valves also the pump
+oracle's schedule) and writes
 ``baselines/oracles.json``; the benchmark replays the best schedule through the env's own loop.
 
 A schedule is piecewise linear in time: ``knots`` values in [0, 1] evenly spaced from the
@@ -40,8 +41,8 @@ ORACLE_FILE = Path(__file__).parent / "oracles.json"
 ORACLE_SCHEMA = "excavator-gym/oracles/v1"
 PUMP_KNOTS = 24  # [-] 0.68 s apart on a 15.8 s cycle: the cycle's phases last 1-3 s
 GAIN_KNOTS = 8  # [-] per section: the spool gains follow the phases only
-ORACLE_METHOD = ("CMA-ES (cma) over the knots from three starts: the baseline's schedule, the "
-                 "tuned constant's and a random one")  # fmt: skip
+ORACLE_METHOD = ("CMA-ES (cma) over the knots from the baseline's schedule, the tuned "
+                 "constant's and a random one, with the valves also the pump oracle's")  # fmt: skip
 SCHEDULE_KNOTS = {"pump": (PUMP_KNOTS,), "pump_valves": (PUMP_KNOTS, *(3 * (GAIN_KNOTS,)))}
 
 

@@ -196,14 +196,16 @@ def _episodes(core: Excavator, params: EnvParams, controller: policy.PolicyParam
     return jax.vmap(lambda p, c: _episode(core, p, c))(params, controller)
 
 
+def _held(rows: jax.Array, n_steps: int) -> jax.Array:
+    """``rows`` (n, ...) held at their last row to ``n_steps`` rows."""
+    return jnp.pad(rows, ((0, n_steps - rows.shape[0]), (0, 0)), mode="edge")
+
+
 def _padded(params: EnvParams, n_steps: int) -> EnvParams:
     """``params`` with its references held at their last row to ``n_steps`` rows: the episode
     is unchanged (it reads no further than ``cycle_steps``)."""
-
-    def pad(x):
-        return jnp.pad(x, ((0, n_steps - x.shape[0]), (0, 0)), mode="edge")
-
-    return with_references(params, pad(params.x_ref), pad(params.v_ref), params.cycle_steps)
+    return with_references(params, _held(params.x_ref, n_steps), _held(params.v_ref, n_steps),
+                           params.cycle_steps)  # fmt: skip
 
 
 def _stacked(params: list[EnvParams]) -> EnvParams:
@@ -257,7 +259,7 @@ def run_oracle(configs: list[RunConfig]) -> list[Run]:
     machine and cycle, replayed in the env's own loop as :func:`run_learned` runs a policy; all
     in one vmapped program."""
     strategy = STRATEGIES[configs[0].strategy]
-    cores, params, tables = [], [], []
+    params, tables = [], []
     for config in configs:
         check_conditions(config.integrator.control_dt, config.integrator.sim_dt,
                          config.operator.model_dump())  # fmt: skip
@@ -266,13 +268,13 @@ def run_oracle(configs: list[RunConfig]) -> list[Run]:
                               sim_dt=config.integrator.sim_dt)  # fmt: skip
         p = _env_params(config, core.default_params)
         entry = load_oracle(config.strategy, config.machine.name, config.cycle)
-        knots = jnp.asarray(entry["knots"])
-        cores.append(core)
         params.append(p)
-        tables.append(schedule_table(strategy.action_mode, p.x_ref.shape[0], knots))
+        tables.append(schedule_table(strategy.action_mode, p.x_ref.shape[0],
+                                     jnp.asarray(entry["knots"])))  # fmt: skip
     n_max = max(t.shape[0] for t in tables)
-    tables = jnp.stack([jnp.pad(t, ((0, n_max - t.shape[0]), (0, 0)), mode="edge") for t in tables])
-    return _runs(configs, _schedule_episodes(cores[0], _stacked(params), tables))
+    tables = jnp.stack([_held(t, n_max) for t in tables])
+    # one circuit and action mode: the last config's core steps them all, the machine is in params
+    return _runs(configs, _schedule_episodes(core, _stacked(params), tables))
 
 
 def _episode_run(config: RunConfig, cycle: Any, series: dict[str, Any]) -> Run:
