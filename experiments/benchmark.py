@@ -35,7 +35,7 @@ from excavator_env.params import get_machine
 from excavator_env.rollout import simulate_cycle
 from experiments.batch import stack
 from experiments.config import BenchmarkConfig, RunConfig, dump_config
-from experiments.evaluate import run_learned, run_oracle
+from experiments.evaluate import run_in_env
 from experiments.plots import (
     plot_energy_tracking,
     plot_learned_commands,
@@ -153,14 +153,11 @@ def bound_record(config: BenchmarkConfig, machine_name: str, cycle_name: str, se
 
 
 def _simulate(configs: list[RunConfig]) -> list[Run]:
-    """The runs of one group in one vmapped program: a learned strategy's or an oracle's in the
-    env's own loop (:func:`experiments.evaluate.run_learned`, :func:`~experiments.evaluate.
-    run_oracle`), any other's in the rollout (:func:`run_batch`)."""
-    kind = STRATEGIES[configs[0].strategy].kind
-    if kind == "learned":
-        return run_learned(configs)
-    if kind == "oracle":
-        return run_oracle(configs)
+    """The runs of one task in one vmapped program: learned strategies' and oracles' in the env's
+    own loop (:func:`experiments.evaluate.run_in_env`), any other's in the rollout
+    (:func:`run_batch`)."""
+    if STRATEGIES[configs[0].strategy].kind in ("learned", "oracle"):
+        return run_in_env(configs)
     return run_batch(configs)
 
 
@@ -178,10 +175,11 @@ def _simulate_task(groups: list[list[RunConfig]]) -> list[list[Run]]:
 def _program(configs: list[RunConfig]) -> tuple:
     """What a group compiles: groups with the same key share one program. The machines'
     parameters and a tuned constant's setting are traced values; a learned strategy's
-    checkpoints have one shape on every machine."""
+    checkpoints have one shape on every machine, and its channel's oracle runs beside it (the
+    env's loop, :func:`experiments.evaluate.run_in_env`)."""
     s = STRATEGIES[configs[0].strategy]
     if s.kind in ("learned", "oracle"):
-        return (configs[0].strategy,)
+        return ("env", s.circuit, s.action_mode)
     return (s.circuit, None if s.pump_law is None else s.pump_law.__name__)
 
 
@@ -206,6 +204,10 @@ def run_benchmark(
     tasks: dict[tuple, list[tuple[str, str]]] = defaultdict(list)
     for key, configs in groups.items():
         tasks[_program(configs)].append(key)
+    # the env's episode programs compile longest (about twice a rollout's): they go first, so
+    # the short ones fill in beside them
+    order = sorted(tasks, key=lambda program: program[0] != "env")
+    tasks = {program: tasks[program] for program in order}
     work = [[groups[key] for key in keys] for keys in tasks.values()]
     bar = partial(tqdm, total=len(work), desc="benchmark", unit="program", disable=not progress)
     if workers > 1:

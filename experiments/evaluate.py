@@ -4,9 +4,9 @@ the ``eval.json`` that training writes; and an oracle's schedule replayed the sa
 A deterministic full-cycle episode from step 0, randomisation off, through the env's own step
 (:func:`excavator_env.envs.episode.run_episode`), recorded as ``simulate`` records a run:
 ``result.json`` (schema ``excavator-gym/result/v1``, ``kind: learned``, with the return and
-whether the episode terminated) and ``timeseries.csv``. :func:`run_learned` runs the shipped
-checkpoints of the benchmark's learned strategies the same way, their cycles in one batch;
-:func:`run_oracle` replays the oracles' shipped schedules (:mod:`baselines.oracle`).
+whether the episode terminated) and ``timeseries.csv``. :func:`run_in_env` runs the shipped
+checkpoints of the benchmark's learned strategies the same way, and replays the oracles' shipped
+schedules (:mod:`baselines.oracle`), a channel's learned runs and oracle runs in one batch.
 """
 
 from __future__ import annotations
@@ -26,11 +26,12 @@ from safetensors import SafetensorError
 
 from baselines import STRATEGIES
 from baselines.learned import checkpoint_dir
-from baselines.oracle import check_conditions, load_oracle, schedule_episode, schedule_table
+from baselines.oracle import SCHEDULE_KNOTS, check_conditions, load_oracle, schedule_table
+from baselines.oracle import controller as schedule_controller
 from controllers import policy
 from excavator_env.cycles import get_cycle
 from excavator_env.energy import LEDGER_KEYS, shares
-from excavator_env.envs.core import EnvParams, Excavator, default_params, with_references
+from excavator_env.envs.core import OBS_SIZE, EnvParams, Excavator, default_params, with_references
 from excavator_env.envs.episode import run_episode
 from excavator_env.fingerprint import code_fingerprint
 from experiments.batch import stack
@@ -190,12 +191,6 @@ def load_shipped(
     return core, params, controller, meta
 
 
-@partial(jax.jit, static_argnums=0)
-def _episodes(core: Excavator, params: EnvParams, controller: policy.PolicyParams):
-    """:func:`_episode` of each (params, controller) pair of a batch (leading axis)."""
-    return jax.vmap(lambda p, c: _episode(core, p, c))(params, controller)
-
-
 def _held(rows: jax.Array, n_steps: int) -> jax.Array:
     """``rows`` (n, ...) held at their last row to ``n_steps`` rows."""
     return jnp.pad(rows, ((0, n_steps - rows.shape[0]), (0, 0)), mode="edge")
@@ -230,51 +225,87 @@ def _runs(configs: list[RunConfig], episodes: dict[str, Any]) -> list[Run]:
     return runs
 
 
-def run_learned(configs: list[RunConfig]) -> list[Run]:
-    """A learned strategy's episodes: each config's machine's shipped checkpoint as a
-    controller in the env's own compiled loop (:func:`_episode`), on the observation it was
-    trained on, from the cycle's start with randomisation off and the config's operator gains;
-    every machine and cycle in one vmapped program."""
-    loaded = []
-    for config in configs:
-        core, params, controller, _ = load_shipped(
-            config.strategy, config.machine.name, config.cycle,
-            (config.integrator.control_dt, config.integrator.sim_dt),
-        )  # fmt: skip
-        loaded.append((core, _env_params(config, params), controller))
-    batch = _stacked([params for _, params, _ in loaded])
-    controllers = stack([controller for *_, controller in loaded])
-    core = loaded[0][0]  # one strategy: one circuit and action mode; the machine is in params
-    return _runs(configs, _episodes(core, batch, controllers))
+def _learned(config: RunConfig) -> tuple[Excavator, EnvParams, policy.PolicyParams]:
+    """A learned strategy's shipped checkpoint on the config's machine and cycle: its env, its
+    params with the config's operator gains and the controller."""
+    core, params, controller, _ = load_shipped(
+        config.strategy, config.machine.name, config.cycle,
+        (config.integrator.control_dt, config.integrator.sim_dt),
+    )  # fmt: skip
+    return core, _env_params(config, params), controller
+
+
+def _scheduled(config: RunConfig) -> tuple[Excavator, EnvParams, jax.Array]:
+    """An oracle's shipped schedule on the config's machine and cycle, refused under other
+    conditions than its search's: its env, params and table (n_steps, channels)."""
+    strategy = STRATEGIES[config.strategy]
+    check_conditions(config.integrator.control_dt, config.integrator.sim_dt,
+                     config.operator.model_dump())  # fmt: skip
+    core = Excavator.make(config.machine.name, strategy.circuit, config.cycle,
+                          strategy.action_mode, control_dt=config.integrator.control_dt,
+                          sim_dt=config.integrator.sim_dt)  # fmt: skip
+    params = _env_params(config, core.default_params)
+    entry = load_oracle(config.strategy, config.machine.name, config.cycle)
+    table = schedule_table(strategy.action_mode, params.x_ref.shape[0], jnp.asarray(entry["knots"]))
+    return core, params, table
+
+
+def _zero_policy(core: Excavator) -> policy.PolicyParams:
+    """A one-layer policy of zeros: the placeholder of a batch that holds no learned run."""
+    return policy.PolicyParams(
+        weights=(jnp.zeros((OBS_SIZE, core.action_size)),), biases=(jnp.zeros(core.action_size),),
+        obs_mean=jnp.zeros(OBS_SIZE), obs_var=jnp.ones(OBS_SIZE), activation="tanh",
+        output="clip", obs_clip=1.0, obs_epsilon=1.0,
+    )  # fmt: skip
 
 
 @partial(jax.jit, static_argnums=0)
-def _schedule_episodes(core: Excavator, params: EnvParams, tables: jax.Array):
-    """:func:`baselines.oracle.schedule_episode` of each (params, table) pair of a batch."""
-    return jax.vmap(lambda p, table: schedule_episode(core, p, table))(params, tables)
+def _env_episodes(
+    core: Excavator, params: EnvParams, controllers: policy.PolicyParams, tables: jax.Array,
+    scheduled: jax.Array,
+) -> dict[str, Any]:  # fmt: skip
+    """The env's episode of each run of a batch (leading axis) under its policy or, where
+    ``scheduled``, its schedule table (:func:`baselines.oracle.controller`): both are evaluated
+    and one applied, so a learned strategy and its channel's oracle share one program."""
+
+    def one(p: EnvParams, controller: policy.PolicyParams, table: jax.Array, use_table: jax.Array):
+        follow, step0 = schedule_controller(core, table)
+
+        def act(step: jax.Array, obs: jax.Array) -> tuple[jax.Array, jax.Array]:
+            from_table, step = follow(step, obs)
+            from_policy, _ = policy.update(controller, None, obs)
+            return jnp.where(use_table, from_table, from_policy), step
+
+        return run_episode(core, p, jax.random.PRNGKey(0), act, step0)
+
+    return jax.vmap(one)(params, controllers, tables, scheduled)
 
 
-def run_oracle(configs: list[RunConfig]) -> list[Run]:
-    """An oracle's shipped schedules (:func:`baselines.oracle.load_oracle`), each on its own
-    machine and cycle, replayed in the env's own loop as :func:`run_learned` runs a policy; all
-    in one vmapped program."""
-    strategy = STRATEGIES[configs[0].strategy]
-    params, tables = [], []
-    for config in configs:
-        check_conditions(config.integrator.control_dt, config.integrator.sim_dt,
-                         config.operator.model_dump())  # fmt: skip
-        core = Excavator.make(config.machine.name, strategy.circuit, config.cycle,
-                              strategy.action_mode, control_dt=config.integrator.control_dt,
-                              sim_dt=config.integrator.sim_dt)  # fmt: skip
-        p = _env_params(config, core.default_params)
-        entry = load_oracle(config.strategy, config.machine.name, config.cycle)
-        params.append(p)
-        tables.append(schedule_table(strategy.action_mode, p.x_ref.shape[0],
-                                     jnp.asarray(entry["knots"])))  # fmt: skip
-    n_max = max(t.shape[0] for t in tables)
-    tables = jnp.stack([_held(t, n_max) for t in tables])
-    # one circuit and action mode: the last config's core steps them all, the machine is in params
-    return _runs(configs, _schedule_episodes(core, _stacked(params), tables))
+def run_in_env(configs: list[RunConfig]) -> list[Run]:
+    """Learned strategies' and oracles' runs of one circuit and action mode in the env's own
+    compiled loop, from the cycle's start with randomisation off and each config's operator
+    gains, all in one vmapped program (:func:`_env_episodes`): a learned strategy's shipped
+    checkpoint on the observation it was trained on, an oracle's shipped schedule
+    (:mod:`baselines.oracle`)."""
+    runs = [_scheduled(c) if STRATEGIES[c.strategy].kind == "oracle" else _learned(c)
+            for c in configs]  # fmt: skip
+    modes = {(STRATEGIES[c.strategy].circuit, STRATEGIES[c.strategy].action_mode) for c in configs}
+    if len(modes) != 1:
+        raise ValueError(f"run_in_env: one circuit and action mode per batch, not {sorted(modes)}")
+    core = runs[-1][0]  # the machine and the cycle are in the params
+    n_max = max(params.x_ref.shape[0] for _, params, _ in runs)
+    scheduled = [not isinstance(c, policy.PolicyParams) for _, _, c in runs]
+    learned = [c for (_, _, c), s in zip(runs, scheduled, strict=True) if not s]
+    placeholder = learned[0] if learned else _zero_policy(core)  # its actions are not applied
+    blank = jnp.zeros((n_max, len(SCHEDULE_KNOTS[core.action_mode])), jnp.float32)
+    controllers, tables = [], []
+    for (_, _, c), s in zip(runs, scheduled, strict=True):
+        controllers.append(placeholder if s else c)
+        tables.append(_held(c, n_max) if s else blank)
+    batch = _stacked([params for _, params, _ in runs])
+    tables, scheduled = jnp.stack(tables), jnp.asarray(scheduled)
+    episodes = _env_episodes(core, batch, stack(controllers), tables, scheduled)
+    return _runs(configs, episodes)
 
 
 def _episode_run(config: RunConfig, cycle: Any, series: dict[str, Any]) -> Run:

@@ -137,10 +137,9 @@ def run_simulation(config: RunConfig) -> Run:
     n_sub = n_substeps(control_dt, sim_dt)
     kind = CYCLE_KINDS[config.cycle]
     if STRATEGIES[config.strategy].kind in ("learned", "oracle"):
-        from experiments.evaluate import run_learned, run_oracle  # they build on this module
+        from experiments.evaluate import run_in_env  # it builds on this module
 
-        run = run_learned if STRATEGIES[config.strategy].kind == "learned" else run_oracle
-        return run([config])[0]
+        return run_in_env([config])[0]
     if kind == "tracking":
         inp = tracking_inputs(config)
         _, _, series = simulate_cycle(

@@ -85,7 +85,7 @@ def run_cycle(machine, name: str, n_sub: int):
         CONTROL_DT, n_sub,
     )  # fmt: skip
     arrays = {k: np.asarray(v) for k, v in series.items() if k != "ledger_step"}
-    arrays["hoses_step"] = np.asarray(series["ledger_step"]["hoses"])  # [J] per interval
+    arrays["ledger_step"] = {k: np.asarray(v) for k, v in series["ledger_step"].items()}  # [J]
     return cycle, {k: float(v) for k, v in ledger.items()}, arrays
 
 

@@ -42,7 +42,7 @@ def runs(cycle_runs):
             ledger,
             series["x"],
             series["p_pump"],
-            series["hoses_step"],
+            series["ledger_step"]["hoses"],
         )
         for (name, n), (cycle, ledger, series) in cycle_runs.items()
     }

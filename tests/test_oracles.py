@@ -69,12 +69,12 @@ def test_each_shipped_oracle_is_found_on_this_plant_from_three_starts(oracle):
      ({"operator": {"gain": 5.0}}, "operator.gain")],
 )  # fmt: skip
 def test_a_replay_under_other_conditions_than_the_search_is_refused(section, named):
-    from experiments.evaluate import run_oracle
+    from experiments.evaluate import run_in_env
 
     config = RunConfig(machine={"name": "jcb_micro"}, strategy="oracle_pump",
                        cycle="jcmas_digging", **section)  # fmt: skip
     with pytest.raises(ValueError, match=named):
-        run_oracle([config])
+        run_in_env([config])
 
 
 def test_an_oracle_missing_from_the_shipped_file_is_named():

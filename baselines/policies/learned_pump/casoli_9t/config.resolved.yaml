@@ -1,5 +1,6 @@
 algorithm:
   activation: tanh
+  actor_sees_phase: true
   clip_range: 0.2
   ent_coef: 0.0
   gae_lambda: 0.95
@@ -11,7 +12,7 @@ algorithm:
     epochs: 20
     n_steps: 600
     num_envs: 256
-    teacher: pump_margin_pid
+    teacher: tuned_pump_margin_pid
   learning_rate: 0.0001
   log_std_init: -2.0
   max_grad_norm: 0.5

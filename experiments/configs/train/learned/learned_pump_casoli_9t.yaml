@@ -33,8 +33,9 @@ algorithm:
   activation: tanh
   log_std_init: -2.0
   reward_scale: 0.1
-  # warm start: the PID's law
-  imitate: {teacher: pump_margin_pid, num_envs: 256, n_steps: 600, epochs: 20}
+  # warm start: the PID's law at its tuned set point; from the default set point (2.0 MPa) the
+  # policy stayed near the PID's margin and ended 3.4 % above tuned_pump_margin_pid
+  imitate: {teacher: tuned_pump_margin_pid, num_envs: 256, n_steps: 600, epochs: 20}
 train:
   total_steps: 6291456  # 12 evaluation periods
   seed: 0
