@@ -172,6 +172,9 @@ def _simulate_task(groups: list[list[RunConfig]]) -> list[list[Run]]:
     return out
 
 
+ENV_PROGRAM = "env"  # the key of a program that runs the env's episode loop (run_in_env)
+
+
 def _program(configs: list[RunConfig]) -> tuple:
     """What a group compiles: groups with the same key share one program. The machines'
     parameters and a tuned constant's setting are traced values; a learned strategy's
@@ -179,7 +182,7 @@ def _program(configs: list[RunConfig]) -> tuple:
     env's loop, :func:`experiments.evaluate.run_in_env`)."""
     s = STRATEGIES[configs[0].strategy]
     if s.kind in ("learned", "oracle"):
-        return ("env", s.circuit, s.action_mode)
+        return (ENV_PROGRAM, s.circuit, s.action_mode)
     return (s.circuit, None if s.pump_law is None else s.pump_law.__name__)
 
 
@@ -206,7 +209,7 @@ def run_benchmark(
         tasks[_program(configs)].append(key)
     # the env's episode programs compile longest (about twice a rollout's): they go first, so
     # the short ones fill in beside them
-    order = sorted(tasks, key=lambda program: program[0] != "env")
+    order = sorted(tasks, key=lambda program: program[0] != ENV_PROGRAM)
     tasks = {program: tasks[program] for program in order}
     work = [[groups[key] for key in keys] for keys in tasks.values()]
     bar = partial(tqdm, total=len(work), desc="benchmark", unit="program", disable=not progress)

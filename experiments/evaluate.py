@@ -287,22 +287,21 @@ def run_in_env(configs: list[RunConfig]) -> list[Run]:
     gains, all in one vmapped program (:func:`_env_episodes`): a learned strategy's shipped
     checkpoint on the observation it was trained on, an oracle's shipped schedule
     (:mod:`baselines.oracle`)."""
-    runs = [_scheduled(c) if STRATEGIES[c.strategy].kind == "oracle" else _learned(c)
-            for c in configs]  # fmt: skip
     modes = {(STRATEGIES[c.strategy].circuit, STRATEGIES[c.strategy].action_mode) for c in configs}
     if len(modes) != 1:
         raise ValueError(f"run_in_env: one circuit and action mode per batch, not {sorted(modes)}")
-    core = runs[-1][0]  # the machine and the cycle are in the params
-    n_max = max(params.x_ref.shape[0] for _, params, _ in runs)
-    scheduled = [not isinstance(c, policy.PolicyParams) for _, _, c in runs]
-    learned = [c for (_, _, c), s in zip(runs, scheduled, strict=True) if not s]
-    placeholder = learned[0] if learned else _zero_policy(core)  # its actions are not applied
+    scheduled = [STRATEGIES[c.strategy].kind == "oracle" for c in configs]
+    loaded = [_scheduled(c) if s else _learned(c) for c, s in zip(configs, scheduled, strict=True)]
+    core = loaded[-1][0]  # the machine and the cycle are in the params
+    n_max = max(params.x_ref.shape[0] for _, params, _ in loaded)
+    policies = [c for (_, _, c), s in zip(loaded, scheduled, strict=True) if not s]
+    placeholder = policies[0] if policies else _zero_policy(core)  # its actions are not applied
     blank = jnp.zeros((n_max, len(SCHEDULE_KNOTS[core.action_mode])), jnp.float32)
     controllers, tables = [], []
-    for (_, _, c), s in zip(runs, scheduled, strict=True):
+    for (_, _, c), s in zip(loaded, scheduled, strict=True):
         controllers.append(placeholder if s else c)
         tables.append(_held(c, n_max) if s else blank)
-    batch = _stacked([params for _, params, _ in runs])
+    batch = _stacked([params for _, params, _ in loaded])
     tables, scheduled = jnp.stack(tables), jnp.asarray(scheduled)
     episodes = _env_episodes(core, batch, stack(controllers), tables, scheduled)
     return _runs(configs, episodes)
