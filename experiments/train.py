@@ -32,6 +32,7 @@ from baselines.tuned import within_budget
 from controllers import policy
 from excavator_env.energy import SHARE_KEYS
 from excavator_env.envs.core import EnvParams, Excavator, RandomisationParams, default_params
+from excavator_env.envs.motions import per_env_references, random_motions, reference_axes
 from excavator_env.fingerprint import code_fingerprint
 from experiments.evaluate import episode_record, policy_episode
 from experiments.simulate import versions
@@ -75,6 +76,24 @@ def env_and_params(config: TrainConfig) -> tuple[Excavator, EnvParams, EnvParams
     training = eqx.tree_at(lambda p: p.randomisation, evaluation,
                            RandomisationParams(**e.randomisation.model_dump()))  # fmt: skip
     return core, training, evaluation
+
+
+def batch_params(
+    config: TrainConfig, core: Excavator, training: EnvParams
+) -> tuple[EnvParams, Any]:
+    """The training envs' params and their ``vmap`` axes (None: shared by every env); with
+    ``env.motions.share`` > 0 a share of the envs follows random motions
+    (:mod:`excavator_env.envs.motions`), each env its own references."""
+    m = config.env.motions
+    if m.share == 0.0:
+        return training, None
+    x_ref, v_ref = random_motions(
+        training.machine, core.control_dt, np.asarray(training.x_ref[0]),
+        np.asarray(training.theta_guess), int(training.cycle_steps), m.count, m.pace_max,
+        m.move_probability, m.seed,
+    )  # fmt: skip
+    batched = per_env_references(training, x_ref, v_ref, m.share, config.train.num_envs)
+    return batched, reference_axes(batched)
 
 
 def checkpoint_metadata(config: TrainConfig, core: Excavator, params: EnvParams, steps: int):
@@ -207,7 +226,8 @@ def _train_jax_ppo(config: TrainConfig, out_dir: str, sha: str, resume: bool) ->
     per_iteration = settings.steps_per_iteration
     needed = math.ceil(config.train.total_steps / per_iteration)  # whole iterations, rounded up
     iterations = max(1, min(round(config.train.eval_every / per_iteration), needed))
-    trainer = make_trainer(core, training, settings, 1, iterations)
+    batched, axes = batch_params(config, core, training)
+    trainer = make_trainer(core, batched, settings, 1, iterations, axes)
     state = trainer.init(jnp.asarray([config.train.seed], jnp.uint32))
     done = 0  # iterations
     if resume:

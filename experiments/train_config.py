@@ -1,7 +1,8 @@
 """The typed, strict config of ``excavator-gym train`` (experiments/configs/train/*.yaml).
 
 Sections: ``env`` (machine, circuit, cycle, ``action_mode``, step sizes, reward,
-``randomisation`` with :class:`excavator_env.envs.core.RandomisationParams`' names),
+``randomisation`` with :class:`excavator_env.envs.core.RandomisationParams`' names, ``motions``:
+random reference motions for a share of the training envs),
 ``algorithm`` (``name``: ``jax_ppo``, ``sb3_ppo`` or ``sb3_sac``, and its hyperparameters),
 ``train`` (``total_steps``, ``seed``, ``num_envs``, ``eval_every``). Unknown keys, wrong types,
 unknown names, a mode the circuit does not take and non-positive counts are errors that name
@@ -27,6 +28,18 @@ class RandomisationSection(BaseModel):
     temperature_range: float = Field(0.0, ge=0.0, le=40.0)  # [K]
 
 
+class MotionsSection(BaseModel):
+    """Random reference motions beside the cycle for a share of the training envs
+    (:mod:`excavator_env.envs.motions`, ``jax_ppo`` only); share 0: every env on the cycle."""
+
+    model_config = STRICT
+    share: float = Field(0.0, ge=0.0, lt=1.0)  # [-] of the training envs, each on one motion
+    count: int = Field(64, gt=0)  # motions in the bank, handed to those envs in turn
+    pace_max: float = Field(2.0, ge=1.0, le=4.0)  # [-] a motion's flows / pace, pace in [1, this]
+    move_probability: float = Field(0.6, gt=0.0, le=1.0)  # [-] per cylinder and pose
+    seed: int = Field(0, ge=0)
+
+
 class EnvSection(BaseModel):
     """The environment trained on (``excavator_env.envs.core.Excavator.make``'s arguments)."""
 
@@ -38,6 +51,7 @@ class EnvSection(BaseModel):
     integrator: IntegratorSection = IntegratorSection()
     reward: RewardSection = RewardSection()
     randomisation: RandomisationSection = RandomisationSection()
+    motions: MotionsSection = MotionsSection()
 
     @model_validator(mode="after")
     def _makes_an_env(self) -> EnvSection:
@@ -130,6 +144,13 @@ class TrainConfig(BaseModel):
         name="jax_ppo"
     )
     train: TrainSection = TrainSection()
+
+    @model_validator(mode="after")
+    def _motions_on_jax_ppo(self) -> TrainConfig:
+        if self.env.motions.share > 0.0 and self.algorithm.name != "jax_ppo":
+            raise ValueError(f"env.motions.share: random motions train with jax_ppo only, not "
+                             f"{self.algorithm.name}; set it to 0")  # fmt: skip
+        return self
 
     def env_kwargs(self) -> dict[str, Any]:
         """The Gymnasium env's keyword arguments."""

@@ -6,7 +6,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from excavator_env.envs.core import Excavator
+from excavator_env.envs.core import OBS_SIZE, Excavator
 from experiments.trainers.imitation import RETURN_HORIZON, _returns, collect, fit, teacher
 from experiments.trainers.jax_ppo import PPOSettings, make_agent
 
@@ -19,6 +19,24 @@ def test_a_teacher_without_a_pump_law_on_the_circuit_is_named():
     core = Excavator.make("jcb_micro", "electro_hydraulic", "jcmas_digging", action_mode="pump")
     with pytest.raises(ValueError, match=r"imitate\.teacher: 'classic_load_sensing' has no pump"):
         teacher(core, core.default_params, "classic_load_sensing")
+
+
+def test_an_open_centre_teacher_holds_its_drive_speed():
+    """``tuned_drive_speed``'s speed as the env's pump entry (its tuned value from
+    baselines/tuned.json); a learned strategy is never a teacher."""
+    from baselines.tuned import load_tuned
+
+    core = Excavator.make("jcb_micro", "open_centre", "jcmas_digging", action_mode="pump")
+    params = core.default_params
+    act, carry0 = teacher(core, params, "tuned_drive_speed")
+    drive = params.machine.drive
+    speed = load_tuned("tuned_drive_speed", "jcb_micro").value
+    action, _ = act(carry0, jnp.zeros(OBS_SIZE))
+    assert float(action[0]) == pytest.approx(
+        2.0 * (speed - drive.speed_min) / (drive.speed_max - drive.speed_min) - 1.0, abs=1e-6
+    )
+    with pytest.raises(ValueError, match=r"'learned_drive_speed' has no pump command"):
+        teacher(core, params, "learned_drive_speed")
 
 
 def test_the_critic_targets_are_discounted_returns():

@@ -9,7 +9,7 @@ for every env in the rare steps where more need one.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import jax
 from jax import numpy as jnp
@@ -32,15 +32,26 @@ class Autoreset(NamedTuple):
 
 
 def autoreset_functions(
-    core: Excavator, num_envs: int, same_step: bool, per_env: bool = False
+    core: Excavator, num_envs: int, same_step: bool, per_env: bool | Any = False
 ) -> Autoreset:
     """The batched reset and step of ``num_envs`` envs of ``core``.
 
     ``same_step``: an ending step returns the next episode's first observation (SB3, SAME_STEP);
     otherwise the step after it resets that env, ignores its action and returns no reward
-    (Gymnasium's NEXT_STEP). ``per_env``: params carry a leading ``num_envs`` axis.
+    (Gymnasium's NEXT_STEP). ``per_env``: True, every params leaf carries a leading
+    ``num_envs`` axis; or a pytree of ``vmap`` axes, 0 for the leaves that do and None for the
+    shared ones (:func:`excavator_env.envs.motions.reference_axes`).
     """
-    p_axis = 0 if per_env else None
+    p_axis = (0 if per_env else None) if isinstance(per_env, bool) else per_env
+
+    def picked(params, envs):
+        """The params of the envs ``envs`` (indices)."""
+        if p_axis is None:
+            return params
+        if isinstance(p_axis, int):
+            return jax.tree.map(lambda x: jnp.asarray(x)[envs], params)
+        return jax.tree.map(lambda axis, x: x if axis is None else jnp.asarray(x)[envs],
+                            p_axis, params, is_leaf=lambda x: x is None)  # fmt: skip
 
     def fresh_one(chain, p):
         chain_next, key = jax.random.split(chain)
@@ -61,8 +72,7 @@ def autoreset_functions(
     def with_resets(params, envs, chain, obs, stepped):
         """Fresh episodes for the envs ``envs`` (indices; ``num_envs`` marks an unused one)."""
         safe = jnp.minimum(envs, num_envs - 1)
-        picked = params if p_axis is None else jax.tree.map(lambda x: jnp.asarray(x)[safe], params)
-        chain_next, new_obs, fresh = batched_fresh(chain[safe], picked)
+        chain_next, new_obs, fresh = batched_fresh(chain[safe], picked(params, safe))
 
         def put(full, part):
             return full.at[envs].set(part, mode="drop")

@@ -49,22 +49,29 @@ MINIBATCH = 4096  # [samples]
 
 
 def teacher(core: Excavator, params: EnvParams, strategy: str) -> tuple[Act, Any]:
-    """``strategy``'s pump law as a controller of the env's observation, ``(act, carry0)``:
-    pressures decoded from the observation, the operator's spool commands for the law's input
-    and for the action's valve entries (``pump_valves``)."""
+    """``strategy``'s pump command as a controller of the env's observation, ``(act, carry0)``.
+
+    On the electro-hydraulic pump, its pump law: pressures decoded from the observation, the
+    operator's spool commands for the law's input and for the action's valve entries
+    (``pump_valves``). On open centre, its drive speed, a constant (``fixed_pump_open_centre``'s
+    nominal speed or ``tuned_drive_speed``'s)."""
     from experiments.config import RunConfig
     from experiments.simulate import tracking_inputs
 
     s = STRATEGIES.get(strategy)
-    if s is None or s.pump_law is None or s.circuit != core.circuit_name:
-        usable = sorted(n for n, t in STRATEGIES.items()
-                        if t.pump_law is not None and t.circuit == core.circuit_name)  # fmt: skip
-        raise ValueError(f"algorithm.imitate.teacher: {strategy!r} has no pump law on circuit "
-                         f"{core.circuit_name!r}; teachers: {usable}")  # fmt: skip
+    if s is None or not _teaches(s, core.circuit_name):
+        usable = sorted(n for n, t in STRATEGIES.items() if _teaches(t, core.circuit_name))
+        raise ValueError(f"algorithm.imitate.teacher: {strategy!r} has no pump command on "
+                         f"circuit {core.circuit_name!r}; teachers: {usable}")  # fmt: skip
     if core.action_mode not in ("pump", "pump_valves"):
         raise ValueError(f"algorithm.imitate: action_mode {core.action_mode!r} has no pump entry")
     inputs = tracking_inputs(RunConfig(machine={"name": core.machine_name}, strategy=strategy,
                                        cycle=core.cycle_name))  # fmt: skip
+    if s.pump_law is None:  # open centre: the drive speed, as the env maps its pump entry
+        drive = params.machine.drive
+        fraction = (inputs.speed - drive.speed_min) / (drive.speed_max - drive.speed_min)
+        constant = jnp.reshape(2.0 * fraction - 1.0, (1,)).astype(jnp.float32)
+        return (lambda carry, obs: (constant, carry)), ()
     law, law_params = inputs.pump_law, inputs.pump_params
     p_tank, scale = params.machine.fluid.p_tank, params.pressure_scale
 
@@ -77,6 +84,16 @@ def teacher(core: Excavator, params: EnvParams, strategy: str) -> tuple[Act, Any
         return (pump if core.action_mode == "pump" else jnp.concatenate([pump, spool])), carry
 
     return act, law.init(law_params)
+
+
+def _teaches(s, circuit: str) -> bool:
+    """Whether strategy ``s`` commands a pump on ``circuit``: a pump law, or on open centre a
+    drive speed (every open-centre strategy's, constant)."""
+    return (
+        s.circuit == circuit
+        and (s.pump_law is not None or circuit == "open_centre")
+        and (s.kind in ("baseline", "reference"))
+    )
 
 
 def collect(

@@ -186,15 +186,24 @@ def _optimiser(s: PPOSettings) -> optax.GradientTransformation:
 
 
 def make_trainer(
-    core: Excavator, params: EnvParams, s: PPOSettings, n_seeds: int, iterations: int
+    core: Excavator,
+    params: EnvParams,
+    s: PPOSettings,
+    n_seeds: int,
+    iterations: int,
+    params_axes: Any = None,
 ) -> Trainer:
-    """PPO on ``core`` with ``params`` (shared by every env), ``n_seeds`` seeds, ``iterations``
-    iterations per compiled period."""
+    """PPO on ``core`` with ``params``, ``n_seeds`` seeds, ``iterations`` iterations per
+    compiled period. ``params`` are shared by every env, or, with ``params_axes`` (vmap axes,
+    :func:`excavator_env.envs.motions.reference_axes`), some of their leaves carry a leading
+    axis of ``n_seeds x num_envs``: one entry per env."""
     n_envs, n_all = s.num_envs, n_seeds * s.num_envs
     if (s.n_steps * n_envs) % s.n_minibatches:
         raise ValueError(f"algorithm.n_minibatches: {s.n_minibatches} does not divide "
                          f"n_steps x num_envs = {s.n_steps * n_envs}")  # fmt: skip
-    envs = autoreset_functions(core, n_all, same_step=True)
+    envs = autoreset_functions(
+        core, n_all, same_step=True, per_env=False if params_axes is None else params_axes
+    )
     optimiser = _optimiser(s)
 
     def per_seed(x: Array) -> Array:

@@ -1,5 +1,6 @@
 algorithm:
   activation: tanh
+  actor_sees_phase: true
   clip_range: 0.2
   ent_coef: 0.0
   gae_lambda: 0.95
@@ -7,9 +8,13 @@ algorithm:
   hidden:
   - 64
   - 64
-  imitate: null
+  imitate:
+    epochs: 20
+    n_steps: 600
+    num_envs: 256
+    teacher: tuned_drive_speed
   learning_rate: 0.0003
-  log_std_init: -0.5
+  log_std_init: -2.0
   max_grad_norm: 0.5
   n_epochs: 4
   n_minibatches: 8
@@ -25,6 +30,12 @@ env:
     control_dt: 0.02
     sim_dt: 0.002
   machine: jcb_micro
+  motions:
+    count: 64
+    move_probability: 0.6
+    pace_max: 1.25
+    seed: 0
+    share: 0.5
   randomisation:
     payload_max: 50.0
     start_noise: 0.0

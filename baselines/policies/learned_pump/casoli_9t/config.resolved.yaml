@@ -30,6 +30,12 @@ env:
     control_dt: 0.02
     sim_dt: 0.002
   machine: casoli_9t
+  motions:
+    count: 64
+    move_probability: 0.6
+    pace_max: 1.25
+    seed: 0
+    share: 0.5
   randomisation:
     payload_max: 500.0
     start_noise: 0.0

@@ -1,7 +1,8 @@
 # The shipped `learned_drive_speed` policy of jcb_micro, trained with PPO; it sets
 # the open-centre pump's drive speed; the operator moves the spools.
 # Made by `python experiments/retrain_shipped.py`, or `excavator-gym train --config THIS --out DIR`
-# (DIR/best/ is what ships). Trained on jcmas_digging only; jcmas_levelling is held out.
+# (DIR/best/ is what ships). Trained on jcmas_digging and random motions; jcmas_levelling
+# is never trained on (held out).
 # Schema: experiments/train_config.py (TrainConfig); unknown keys are errors.
 env:
   machine: jcb_micro
@@ -10,6 +11,9 @@ env:
   action_mode: pump
   integrator: {control_dt: 0.02, sim_dt: 0.002}
   reward: {weights: {}, tracking: 1.0}   # minus the input energy, DESIGN.md's tracking term
+  # a share of the envs follow random reference motions (excavator_env/envs/motions.py) instead of
+  # the cycle: digging alone left the held-out levelling outside the tracking budget (docs/learning.md)
+  motions: {share: 0.5, count: 64, pace_max: 1.25, move_probability: 0.6, seed: 0}
   randomisation:
     start_offset: 700       # [control steps] of the cycle's ~800: every batch sees every phase
     start_noise: 0.0
@@ -29,8 +33,11 @@ algorithm:
   max_grad_norm: 0.5
   hidden: [64, 64]
   activation: tanh
-  log_std_init: -0.5
+  log_std_init: -2.0
   reward_scale: 0.1
+  # warm start: the tuned constant speed (on its range's floor); from a random policy PPO
+  # stayed 2.2 % (jcb_micro) above it on digging and ran fast on levelling
+  imitate: {teacher: tuned_drive_speed, num_envs: 256, n_steps: 600, epochs: 20}
 train:
   total_steps: 6291456  # 12 evaluation periods
   seed: 0

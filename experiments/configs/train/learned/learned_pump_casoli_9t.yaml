@@ -1,7 +1,8 @@
 # The shipped `learned_pump` policy of casoli_9t, trained with PPO; it sets
 # the EH pump's displacement; the operator moves the spools.
 # Made by `python experiments/retrain_shipped.py`, or `excavator-gym train --config THIS --out DIR`
-# (DIR/best/ is what ships). Trained on jcmas_digging only; jcmas_levelling is held out.
+# (DIR/best/ is what ships). Trained on jcmas_digging and random motions; jcmas_levelling
+# is never trained on (held out).
 # Schema: experiments/train_config.py (TrainConfig); unknown keys are errors.
 env:
   machine: casoli_9t
@@ -12,6 +13,9 @@ env:
   # 0.3 x DESIGN.md's tracking term: at 1.0 the policy tracked at 1.1 % RMS, half the
   # budget, at 162 kJ
   reward: {weights: {}, tracking: 0.3}
+  # a share of the envs follow random reference motions (excavator_env/envs/motions.py) instead of
+  # the cycle: digging alone left the held-out levelling outside the tracking budget (docs/learning.md)
+  motions: {share: 0.5, count: 64, pace_max: 1.25, move_probability: 0.6, seed: 0}
   randomisation:
     start_offset: 700       # [control steps] of the cycle's ~800: every batch sees every phase
     start_noise: 0.0
