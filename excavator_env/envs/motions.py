@@ -35,7 +35,8 @@ from excavator_env.envs.core import EnvParams
 from excavator_env.params.types import MachineParams
 from excavator_env.plant import linkage
 
-STROKE_MARGIN = 0.1  # [-] of stroke: poses stay off the end stops, where the cushions act
+STROKE_MARGIN = 0.1  # [-] of stroke, estimate: poses stay off the end stops by more than the
+# tracking budget's 8 % max error, so the operator never meets a stop while tracking
 POSE_RTOL = 1e-6  # [-] of stroke: a pose rebuilt through the builder's inverse kinematics
 # must come back to the drawn strokes (another arm branch would not)
 

@@ -1,7 +1,8 @@
 """Random reference motions (excavator_env.envs.motions): deterministic, within the strokes and
-the machine's timing rule, and a batch whose envs each follow their own references steps and
-resets as each env alone."""
+the machine's timing rule, and each env of a batch on mixed references steps and resets as in a
+batch all on its own references."""
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -21,9 +22,9 @@ from experiments.train_config import TrainConfig
 COUNT = 6  # motions drawn per machine
 SHORT = 5  # [control steps] motions and cycle cut to this in the batch test: every env resets
 STEPS = 12  # [control steps] stepped in the batch test (two resets of each env)
-# [-] observations of the vmapped against the single compiled step (tests/envs/test_envs.py's
-# TRAJECTORY_ATOL: float32 rounding added over a dozen steps; a wrong env's references move
-# the reference entries by O(0.1))
+# [-] observations of an env in a mixed batch against the same env in a uniform one
+# (tests/envs/test_envs.py's TRAJECTORY_ATOL: float32 rounding over a dozen steps; another
+# env's references move the reference entries by O(0.1))
 TRAJECTORY_ATOL = 1e-4
 TIMING_RTOL = 1e-6  # [-] the timing rule's peak flows, as the cycles meet them (test_cycles.py)
 
@@ -63,7 +64,7 @@ def test_same_seed_same_motions_another_seed_others():
     assert not np.allclose(a, c)
 
 
-def test_a_batch_of_per_env_references_steps_and_resets_as_each_env_alone():
+def test_each_env_of_a_mixed_batch_steps_and_resets_on_its_own_references():
     core, p, (x_ref, v_ref) = _motions("jcb_micro", n_steps=SHORT)
     cycle = with_references(p, p.x_ref[: SHORT + 2], p.v_ref[: SHORT + 2])
     batched = per_env_references(cycle, x_ref, v_ref, share=0.5, num_envs=4)
@@ -71,22 +72,25 @@ def test_a_batch_of_per_env_references_steps_and_resets_as_each_env_alone():
     chains = jax.random.split(jax.random.PRNGKey(0), 4)
     actions = jnp.zeros((4, core.action_size))
 
-    def run(envs, params, chain):
-        reset, step = jax.jit(envs.reset), jax.jit(envs.step)
-        obs, carry = reset(chain, params)
+    envs = autoreset_functions(core, 4, True, reference_axes(batched))
+    reset, step = jax.jit(envs.reset), jax.jit(envs.step)  # one program for every run below
+
+    def run(params):
+        obs, carry = reset(chains, params)
         seen = [obs]
         for _ in range(STEPS):
-            obs, carry, *_ = step(carry, actions[: chain.shape[0]], params)
+            obs, carry, *_ = step(carry, actions, params)
             seen.append(obs)
         return np.stack(seen)
 
-    together = run(autoreset_functions(core, 4, True, reference_axes(batched)), batched, chains)
-    one = autoreset_functions(core, 1, True)
+    together = run(batched)
+    refs = (batched.x_ref, batched.v_ref, batched.cycle_steps)
     for i in range(4):
-        alone = with_references(cycle, batched.x_ref[i], batched.v_ref[i],
-                                int(batched.cycle_steps[i]))  # fmt: skip
-        np.testing.assert_allclose(together[:, i], run(one, alone, chains[i : i + 1])[:, 0],
-                                   atol=TRAJECTORY_ATOL, err_msg=f"env {i}")  # fmt: skip
+        # every env on env i's references: column i must be env i of the mixed batch
+        alone = eqx.tree_at(lambda p: (p.x_ref, p.v_ref, p.cycle_steps), batched,
+                            tuple(jnp.broadcast_to(r[i], r.shape) for r in refs))  # fmt: skip
+        np.testing.assert_allclose(together[:, i], run(alone)[:, i], atol=TRAJECTORY_ATOL,
+                                   err_msg=f"env {i}")  # fmt: skip
 
 
 def test_bad_motion_settings_are_named():
