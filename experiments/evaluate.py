@@ -31,7 +31,14 @@ from baselines.oracle import controller as schedule_controller
 from controllers import policy
 from excavator_env.cycles import get_cycle
 from excavator_env.energy import LEDGER_KEYS, shares
-from excavator_env.envs.core import OBS_SIZE, EnvParams, Excavator, default_params, with_references
+from excavator_env.envs.core import (
+    OBS_SIZE,
+    EnvParams,
+    Excavator,
+    default_params,
+    held,
+    with_references,
+)
 from excavator_env.envs.episode import run_episode
 from excavator_env.fingerprint import code_fingerprint
 from experiments.batch import stack
@@ -191,15 +198,10 @@ def load_shipped(
     return core, params, controller, meta
 
 
-def _held(rows: jax.Array, n_steps: int) -> jax.Array:
-    """``rows`` (n, ...) held at their last row to ``n_steps`` rows."""
-    return jnp.pad(rows, ((0, n_steps - rows.shape[0]), (0, 0)), mode="edge")
-
-
 def _padded(params: EnvParams, n_steps: int) -> EnvParams:
     """``params`` with its references held at their last row to ``n_steps`` rows: the episode
     is unchanged (it reads no further than ``cycle_steps``)."""
-    return with_references(params, _held(params.x_ref, n_steps), _held(params.v_ref, n_steps),
+    return with_references(params, held(params.x_ref, n_steps), held(params.v_ref, n_steps),
                            params.cycle_steps)  # fmt: skip
 
 
@@ -300,7 +302,7 @@ def run_in_env(configs: list[RunConfig]) -> list[Run]:
     controllers, tables = [], []
     for (_, _, c), s in zip(loaded, scheduled, strict=True):
         controllers.append(placeholder if s else c)
-        tables.append(_held(c, n_max) if s else blank)
+        tables.append(held(c, n_max) if s else blank)
     batch = _stacked([params for _, params, _ in loaded])
     tables, scheduled = jnp.stack(tables), jnp.asarray(scheduled)
     episodes = _env_episodes(core, batch, stack(controllers), tables, scheduled)

@@ -39,7 +39,7 @@ from baselines.oracle import (
     schedule_table,
 )  # fmt: skip
 from baselines.tuned import TRACKING_BUDGET
-from excavator_env.envs.core import EnvParams, Excavator
+from excavator_env.envs.core import EnvParams, Excavator, speed_fraction
 from excavator_env.fingerprint import code_fingerprint
 from excavator_env.params import MACHINES, get_machine
 from experiments.config import IntegratorSection, RunConfig
@@ -108,7 +108,7 @@ def _law_knots(strategy: str, machine: str, cycle: str, mode: str) -> tuple[np.n
     if STRATEGIES[strategy].circuit == "open_centre":
         drive = get_machine(machine).drive
         speed = float(tracking_inputs(config).speed)
-        pump = np.full(n_pump, (speed - drive.speed_min) / (drive.speed_max - drive.speed_min))
+        pump = np.full(n_pump, speed_fraction(drive, speed))
     else:
         # least squares of the trace onto the schedule's weights: its best piecewise-linear fit
         w = interpolation(len(run.series["alpha"]), n_pump)

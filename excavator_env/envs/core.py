@@ -335,6 +335,13 @@ def with_references(
                        (x_ref, v_ref, jnp.asarray(steps, jnp.int32)))  # fmt: skip
 
 
+def held(rows: Any, n_rows: int) -> Any:
+    """``rows`` (..., n, k) held at their last row to ``n_rows`` rows along the second-to-last
+    axis (a cycle's references padded for a longer batch: nothing reads past ``cycle_steps``)."""
+    pad = [(0, 0)] * (rows.ndim - 2) + [(0, n_rows - rows.shape[-2]), (0, 0)]
+    return (np if isinstance(rows, np.ndarray) else jnp).pad(rows, pad, mode="edge")
+
+
 def check_params(params: EnvParams) -> None:
     """A ValueError naming the field if the references and ``cycle_steps`` disagree (a cycle
     replaced without its length would read past its end, clamped, without a word)."""
@@ -467,6 +474,13 @@ def command(env: Excavator, params: EnvParams, state: EnvState, action: Array):
     return circuit.Command(
         spool=spool, speed=drive.speed_min + fraction * (drive.speed_max - drive.speed_min)
     )
+
+
+def speed_fraction(drive: Any, speed: Any) -> Any:
+    """[-] where drive speed ``speed`` [rad/s] lies in the drive's commanded range, 0 at
+    ``speed_min`` and 1 at ``speed_max``: the inverse of :func:`command`'s map of the pump entry
+    (entry ``2 fraction - 1``)."""
+    return (speed - drive.speed_min) / (drive.speed_max - drive.speed_min)
 
 
 def step(

@@ -31,8 +31,8 @@ import numpy as np
 from jax import numpy as jnp
 
 from excavator_env.cycles.jcmas import Waypoint, build_cycle, inverse_kinematics, segment_durations
-from excavator_env.envs.core import EnvParams
-from excavator_env.params.types import MachineParams
+from excavator_env.envs.core import EnvParams, held
+from excavator_env.params.types import LinkageParams, MachineParams
 from excavator_env.plant import linkage
 
 STROKE_MARGIN = 0.1  # [-] of stroke, estimate: poses stay off the end stops by more than the
@@ -71,7 +71,8 @@ def random_motions(
                             (rule.supply_flow / pace, rule.section_flow / pace))  # fmt: skip
         knots = [np.asarray(start, float)]
         duration = float(rule.settle)
-        # poses until the motion outlasts n_steps; consecutive segments overlap by one ramp
+        # poses until the motion outlasts n_steps: build_cycle's length, its segments
+        # overlapping by one ramp, plus the settle
         while len(knots) < 2 or duration < n_steps * control_dt:
             moves = rng.random(3) < move_probability
             moves[rng.integers(3)] = True
@@ -91,7 +92,7 @@ def random_motions(
     return np.stack(x_refs), np.stack(v_refs)
 
 
-def _pose(lk, strokes: jax.Array, theta_guess: jax.Array) -> jax.Array:
+def _pose(lk: LinkageParams, strokes: jax.Array, theta_guess: jax.Array) -> jax.Array:
     """The bucket pose (tip x, tip y [m], bucket angle [rad]) at cylinder strokes [m] (3,)."""
     theta = linkage.angles_from_strokes(lk, strokes, theta_guess)
     return jnp.concatenate([linkage.tip_position(lk, theta), jnp.sum(theta, keepdims=True)])
@@ -107,17 +108,12 @@ def per_env_references(
         raise ValueError(f"motions.share: {share} must be in [0, 1): some envs keep the cycle")
     moving = round(share * num_envs)
     rows = max(params.x_ref.shape[0], x_ref.shape[1])
-
-    def held(refs: np.ndarray) -> np.ndarray:  # (..., n, 3) held at the last row to `rows`
-        pad = [(0, 0)] * (refs.ndim - 2) + [(0, rows - refs.shape[-2]), (0, 0)]
-        return np.pad(refs, pad, mode="edge")
-
     picks = np.arange(moving) % x_ref.shape[0]
     fixed = num_envs - moving
-    xs = np.concatenate([np.broadcast_to(held(np.asarray(params.x_ref)), (fixed, rows, 3)),
-                         held(x_ref[picks])])  # fmt: skip
-    vs = np.concatenate([np.broadcast_to(held(np.asarray(params.v_ref)), (fixed, rows, 3)),
-                         held(v_ref[picks])])  # fmt: skip
+    xs = np.concatenate([np.broadcast_to(held(np.asarray(params.x_ref), rows), (fixed, rows, 3)),
+                         held(x_ref[picks], rows)])  # fmt: skip
+    vs = np.concatenate([np.broadcast_to(held(np.asarray(params.v_ref), rows), (fixed, rows, 3)),
+                         held(v_ref[picks], rows)])  # fmt: skip
     lengths = np.concatenate([np.full(fixed, int(params.cycle_steps)),
                               np.full(moving, x_ref.shape[1])])  # fmt: skip
     return eqx.tree_at(lambda p: (p.x_ref, p.v_ref, p.cycle_steps), params,

@@ -32,15 +32,15 @@ class Autoreset(NamedTuple):
 
 
 def autoreset_functions(
-    core: Excavator, num_envs: int, same_step: bool, per_env: bool | Any = False
+    core: Excavator, num_envs: int, same_step: bool, per_env: Any = False
 ) -> Autoreset:
     """The batched reset and step of ``num_envs`` envs of ``core``.
 
     ``same_step``: an ending step returns the next episode's first observation (SB3, SAME_STEP);
     otherwise the step after it resets that env, ignores its action and returns no reward
     (Gymnasium's NEXT_STEP). ``per_env``: True, every params leaf carries a leading
-    ``num_envs`` axis; or a pytree of ``vmap`` axes, 0 for the leaves that do and None for the
-    shared ones (:func:`excavator_env.envs.motions.reference_axes`).
+    ``num_envs`` axis; False or None, none does; or a pytree of ``vmap`` axes, 0 for the leaves
+    that do and None for the shared ones (:func:`excavator_env.envs.motions.reference_axes`).
     """
     p_axis = (0 if per_env else None) if isinstance(per_env, bool) else per_env
 

@@ -22,13 +22,14 @@ import optax
 from jax import Array
 from jax import numpy as jnp
 
-from baselines import STRATEGIES
+from baselines import STRATEGIES, Strategy
 from excavator_env.envs.core import (
     OBS_LS_PRESSURE,
     OBS_OPERATOR_SPOOL,
     OBS_PUMP_PRESSURE,
     EnvParams,
     Excavator,
+    speed_fraction,
 )  # fmt: skip
 from excavator_env.envs.episode import Act
 from excavator_env.envs.vector import autoreset_functions
@@ -68,8 +69,7 @@ def teacher(core: Excavator, params: EnvParams, strategy: str) -> tuple[Act, Any
     inputs = tracking_inputs(RunConfig(machine={"name": core.machine_name}, strategy=strategy,
                                        cycle=core.cycle_name))  # fmt: skip
     if s.pump_law is None:  # open centre: the drive speed, as the env maps its pump entry
-        drive = params.machine.drive
-        fraction = (inputs.speed - drive.speed_min) / (drive.speed_max - drive.speed_min)
+        fraction = speed_fraction(params.machine.drive, inputs.speed)
         constant = jnp.reshape(2.0 * fraction - 1.0, (1,)).astype(jnp.float32)
         return (lambda carry, obs: (constant, carry)), ()
     law, law_params = inputs.pump_law, inputs.pump_params
@@ -86,7 +86,7 @@ def teacher(core: Excavator, params: EnvParams, strategy: str) -> tuple[Act, Any
     return act, law.init(law_params)
 
 
-def _teaches(s, circuit: str) -> bool:
+def _teaches(s: Strategy, circuit: str) -> bool:
     """Whether strategy ``s`` commands a pump on ``circuit``: a pump law, or on open centre a
     drive speed (every open-centre strategy's, constant)."""
     return (

@@ -201,9 +201,7 @@ def make_trainer(
     if (s.n_steps * n_envs) % s.n_minibatches:
         raise ValueError(f"algorithm.n_minibatches: {s.n_minibatches} does not divide "
                          f"n_steps x num_envs = {s.n_steps * n_envs}")  # fmt: skip
-    envs = autoreset_functions(
-        core, n_all, same_step=True, per_env=False if params_axes is None else params_axes
-    )
+    envs = autoreset_functions(core, n_all, same_step=True, per_env=params_axes)
     optimiser = _optimiser(s)
 
     def per_seed(x: Array) -> Array:

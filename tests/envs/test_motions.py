@@ -26,6 +26,11 @@ STEPS = 12  # [control steps] stepped in the batch test (two resets of each env)
 # (tests/envs/test_envs.py's TRAJECTORY_ATOL: float32 rounding over a dozen steps; another
 # env's references move the reference entries by O(0.1))
 TRAJECTORY_ATOL = 1e-4
+START_ATOL = 1e-4  # [m] a motion's first reference is one control step into a segment from rest
+# at the cycle's first reference: it has moved less than this
+ROUND_ATOL = 1e-9  # [m] float64 rounding of a stroke drawn at the margin and sampled back
+SPREAD_SHARE = 0.3  # [-] of stroke each cylinder ranges over at least in the bank (six motions
+# of uniform draws over 80 % of the stroke; a generator stuck near one pose gives far less)
 TIMING_RTOL = 1e-6  # [-] the timing rule's peak flows, as the cycles meet them (test_cycles.py)
 
 
@@ -44,15 +49,16 @@ def test_motions_start_at_the_cycle_and_stay_within_strokes_and_timing_rule(mach
     assert x_ref.shape == v_ref.shape == (COUNT, int(p.cycle_steps), 3)
     stroke = np.asarray(p.machine.linkage.cylinder_stroke)
     # the first pose is the cycle's, reached from rest; every later pose off the end stops
-    np.testing.assert_allclose(x_ref[:, 0], np.broadcast_to(p.x_ref[0], (COUNT, 3)), atol=1e-4)
+    first = np.broadcast_to(p.x_ref[0], (COUNT, 3))
+    np.testing.assert_allclose(x_ref[:, 0], first, atol=START_ATOL)
     assert np.all(x_ref >= 0.0) and np.all(x_ref <= stroke)
-    assert np.all(x_ref.max(axis=1) <= (1.0 - STROKE_MARGIN) * stroke + 1e-9)
+    assert np.all(x_ref.max(axis=1) <= (1.0 - STROKE_MARGIN) * stroke + ROUND_ATOL)
     cyl, rule = p.machine.cylinders, p.machine.duty
     demand = np.where(v_ref > 0, np.asarray(cyl.area_a) * v_ref, -np.asarray(cyl.area_b) * v_ref)
     assert demand.sum(axis=-1).max() <= rule.supply_flow * (1.0 + TIMING_RTOL)
     assert demand.max() <= rule.section_flow * (1.0 + TIMING_RTOL)
     # the motions differ from each other and move every cylinder somewhere in the bank
-    assert np.all(np.ptp(x_ref, axis=(0, 1)) > 0.3 * stroke)
+    assert np.all(np.ptp(x_ref, axis=(0, 1)) > SPREAD_SHARE * stroke)
     assert not np.allclose(x_ref[0], x_ref[1])
 
 
