@@ -2,21 +2,26 @@
 
     python benchmarks/throughput.py --out benchmarks/throughput.json
 
-At the default control_dt (0.02 s) and sim_dt (2 ms) on ``jcb_micro`` / ``open_centre`` in
-``valves`` mode with uniform random actions. Each figure is the median of REPEATS timed runs
-after a warm-up run; env steps per second = batch x steps / wall time.
+At the package's default control_dt and sim_dt (``excavator_env.envs.core``) on ``jcb_micro`` /
+``open_centre`` in ``valves`` mode with uniform random actions. Each figure is the median of
+REPEATS timed runs after a warm-up run; env steps per second = batch x steps / wall time.
 
 * ``functional``: the core's ``step`` in a jitted ``lax.scan`` (vmapped over the batch);
+* ``gym_env``: ``gym.make("excavator_env/Excavator-v0")`` stepped from Python, the median of
+  GYM_STEPS single steps (``median_step_us``), resetting where an episode ends;
 * ``vector_env`` / ``sb3_vec_env``: the Gymnasium VectorEnv and the SB3 VecEnv at 1,024,
   stepped from Python with numpy actions;
 * ``sync_vector_env``: Gymnasium's ``SyncVectorEnv`` over 64 single envs (what a user gets
   without the batched shells);
-* ``reference_solver``: one env's control steps through the adaptive float64 reference solve.
+* ``reference_solver``: one env's control steps through the adaptive float64 reference solve;
+* ``cycle_length``: the wall time of one env (the core at batch 1) over CYCLE_MULTIPLES times
+  the digging cycle's steps, how cost grows with the work.
 
 ``vector_env_to_functional`` is the VectorEnv's share of the core at 1,024 from INTERLEAVED
 pairs of runs (a core scan, then as many VectorEnv steps), the median of the pairs' ratios: on
 a shared VM whose speed drifts by 10-25 % between runs minutes apart, the paths' separate
-medians can give a ratio off by as much.
+medians can give a ratio off by as much. ``functional_4096_to_1024`` is the core's env steps/s
+at 4,096 over those at 1,024 from INTERLEAVED pairs the same way.
 """
 
 import argparse
@@ -31,7 +36,7 @@ import jax
 import numpy as np
 from jax import numpy as jnp
 
-from excavator_env.envs.core import Excavator, default_params
+from excavator_env.envs.core import DEFAULT_CONTROL_DT, DEFAULT_SIM_DT, Excavator, default_params
 from excavator_env.envs.gym_env import ExcavatorEnv, ExcavatorVectorEnv
 from excavator_env.envs.sb3 import ExcavatorVecEnv
 from excavator_env.integrate import reference_interval
@@ -39,9 +44,12 @@ from excavator_env.rollout import as_float64
 
 SCHEMA = "excavator-gym/throughput/v1"
 MACHINE, CIRCUIT, MODE = "jcb_micro", "open_centre", "valves"
-CONTROL_DT, SIM_DT = 0.02, 0.002
+CONTROL_DT, SIM_DT = DEFAULT_CONTROL_DT, DEFAULT_SIM_DT
 REPEATS = 5
-FUNCTIONAL = {1: 2000, 64: 200, 1024: 50, 4096: 20}  # batch -> scanned steps per run
+FUNCTIONAL = {1: 2000, 64: 200, 1024: 50, 4096: 20, 16384: 5}  # batch -> scanned steps per run
+GYM_STEPS = 600  # timed single steps of the gym.make env, after GYM_WARMUP
+GYM_WARMUP = 50
+CYCLE_MULTIPLES = (1, 4, 16)  # episode lengths timed at batch 1, in digging cycles
 SHELL_STEPS = 20  # Python-driven steps per run of the vector shells
 SYNC_BATCH, SYNC_STEPS = 64, 10
 REFERENCE_STEPS = 5  # control steps through the adaptive solver per run
@@ -97,20 +105,60 @@ def shell(env, actions: np.ndarray, step: Callable) -> float:
     return actions.shape[0] * actions.shape[1] / wall
 
 
-def interleaved_ratio(core: Excavator, env: ExcavatorVectorEnv, actions: np.ndarray) -> float:
-    """Median over INTERLEAVED_PAIRS of (VectorEnv steps/s) / (core steps/s) at one batch."""
-    run = functional_run(core, actions.shape[1], actions.shape[0])
-    jax.block_until_ready(run())
-    ratios = []
-    for _ in range(INTERLEAVED_PAIRS):
+def _interleaved(first: Callable[[], float], second: Callable[[], float]) -> float:
+    """Median over INTERLEAVED_PAIRS of ``first() / second()``, each a rate, run in turns."""
+    first(), second()  # warm-up
+    return statistics.median(first() / second() for _ in range(INTERLEAVED_PAIRS))
+
+
+def _rate(run: Callable[[], object], steps: int) -> Callable[[], float]:
+    """A call that times ``run`` once and gives its env steps per s."""
+
+    def timed() -> float:
         start = time.perf_counter()
         jax.block_until_ready(run())
-        core_wall = time.perf_counter() - start
+        return steps / (time.perf_counter() - start)
+
+    return timed
+
+
+def interleaved_ratio(core: Excavator, env: ExcavatorVectorEnv, actions: np.ndarray) -> float:
+    """Median over INTERLEAVED_PAIRS of (VectorEnv steps/s) / (core steps/s) at one batch."""
+    steps = actions.shape[0] * actions.shape[1]
+    core_rate = _rate(functional_run(core, actions.shape[1], actions.shape[0]), steps)
+
+    def shell_rate() -> float:
         start = time.perf_counter()
         for a in actions:
             env.step(a)
-        ratios.append(core_wall / (time.perf_counter() - start))
-    return statistics.median(ratios)
+        return steps / (time.perf_counter() - start)
+
+    return _interleaved(shell_rate, core_rate)
+
+
+def batch_ratio(core: Excavator, large: int, small: int) -> float:
+    """Median over INTERLEAVED_PAIRS of the core's env steps/s at ``large`` over ``small``."""
+    rates = [
+        _rate(functional_run(core, b, FUNCTIONAL[b]), b * FUNCTIONAL[b]) for b in (large, small)
+    ]
+    return _interleaved(*rates)
+
+
+def gym_env_step_us() -> float:
+    """[us] median of GYM_STEPS steps of the registered single env, from Python."""
+    env = gym.make("excavator_env/Excavator-v0", machine=MACHINE, circuit=CIRCUIT,
+                   action_mode=MODE)  # fmt: skip
+    env.reset(seed=0)
+    actions = np.random.default_rng(0).uniform(-1, 1, (GYM_WARMUP + GYM_STEPS, 3))
+    walls = []
+    for i, action in enumerate(actions.astype(np.float32)):
+        start = time.perf_counter()
+        _, _, terminated, truncated, _ = env.step(action)
+        if i >= GYM_WARMUP:
+            walls.append(time.perf_counter() - start)
+        if terminated or truncated:
+            env.reset()
+    return statistics.median(walls) * 1e6
 
 
 def reference_solver(core: Excavator) -> float:
@@ -157,6 +205,12 @@ def main() -> None:
         if path == "vector_env":
             ratio = interleaved_ratio(core, env, actions)
             print(f"vector_env / functional at 1024, interleaved: {ratio:.3f}")
+    ratio_4096 = batch_ratio(core, 4096, 1024)
+    print(f"functional 4096 / 1024, interleaved: {ratio_4096:.3f}")
+    step_us = gym_env_step_us()
+    results.append({"path": "gym_env", "batch": 1, "env_steps_per_s": 1e6 / step_us,
+                    "median_step_us": step_us, "steps": GYM_STEPS})  # fmt: skip
+    print(f"gym_env batch 1: {step_us:.0f} us a step (median of {GYM_STEPS})")
     sync = gym.vector.SyncVectorEnv(
         [lambda: ExcavatorEnv(MACHINE, CIRCUIT, action_mode=MODE)] * SYNC_BATCH
     )
@@ -165,6 +219,12 @@ def main() -> None:
     rate = shell(sync, actions, lambda e, a: e.step(a))
     results.append({"path": "sync_vector_env", "batch": SYNC_BATCH, "env_steps_per_s": rate})
     print(f"sync_vector_env batch {SYNC_BATCH}: {rate:,.0f} env steps/s")
+    cycle_length, cycle_steps = [], int(default_params(core).cycle_steps)
+    for multiple in CYCLE_MULTIPLES:
+        steps = multiple * cycle_steps
+        _, wall = _median_wall(functional_run(core, 1, steps))
+        cycle_length.append({"cycles": multiple, "steps": steps, "wall_s": wall})
+        print(f"batch 1 over {multiple} x the cycle ({steps} steps): {wall:.3f} s")
     rate = reference_solver(core)
     results.append({"path": "reference_solver", "batch": 1, "env_steps_per_s": rate})
     print(f"reference_solver batch 1: {rate:,.2f} env steps/s")
@@ -185,6 +245,11 @@ def main() -> None:
             "batch": 1024,
             "interleaved_pairs": INTERLEAVED_PAIRS,
             "median_ratio": ratio,
+        },
+        "cycle_length": cycle_length,
+        "functional_4096_to_1024": {
+            "interleaved_pairs": INTERLEAVED_PAIRS,
+            "median_ratio": ratio_4096,
         },
     }
     with open(args.out, "w") as fh:

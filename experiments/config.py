@@ -19,6 +19,7 @@ import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
+from excavator_env.envs.core import DEFAULT_CONTROL_DT, DEFAULT_SIM_DT
 from excavator_env.integrate import n_substeps
 from excavator_env.params.types import BenchParams, MachineParams
 
@@ -40,8 +41,8 @@ class IntegratorSection(BaseModel):
     """Control interval and physics step [s]; ``control_dt / sim_dt`` must be an integer."""
 
     model_config = STRICT
-    control_dt: float = Field(0.02, gt=0.0, le=1.0)
-    sim_dt: float = Field(0.002, gt=0.0, le=1.0)
+    control_dt: float = Field(DEFAULT_CONTROL_DT, gt=0.0, le=1.0)
+    sim_dt: float = Field(DEFAULT_SIM_DT, gt=0.0, le=1.0)
 
     @model_validator(mode="after")
     def _integer_substeps(self) -> "IntegratorSection":

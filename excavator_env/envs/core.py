@@ -40,6 +40,9 @@ from excavator_env.plant import linkage
 from excavator_env.rollout import settle, with_front
 
 ACTION_MODES = ("valves", "pump", "pump_valves")
+DEFAULT_CONTROL_DT = 0.02  # [s] the agent's interval (DESIGN.md 3: 50 Hz)
+DEFAULT_SIM_DT = 0.002  # [s] the plant's step: the largest that passes DESIGN.md 3's convergence
+# test on every circuit and machine (at 4 ms three of six fail: experiments/step_convergence.py)
 # which modes each circuit can take: the LS pump has no command; the EH pump needs one
 CIRCUIT_MODES = {
     "open_centre": ("valves", "pump", "pump_valves"),  # pump entry: drive speed
@@ -146,8 +149,8 @@ class Excavator:
         circuit: str = "open_centre",
         cycle: str = "jcmas_digging",
         action_mode: str = "valves",
-        control_dt: float = 0.02,
-        sim_dt: float = 0.002,
+        control_dt: float = DEFAULT_CONTROL_DT,
+        sim_dt: float = DEFAULT_SIM_DT,
     ) -> Excavator:
         """Check the arguments and build the static configuration; errors name the argument."""
         if machine not in MACHINES:

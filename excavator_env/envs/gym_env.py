@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Callable
-from functools import partial
 from typing import Any, ClassVar, NamedTuple
 
 import gymnasium as gym
@@ -12,19 +11,22 @@ import jax
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
-from jax import Array
 from jax import numpy as jnp
 
 from excavator_env.envs.core import (
+    DEFAULT_CONTROL_DT,
+    DEFAULT_SIM_DT,
     OBS_BOUND,
     OBS_SIZE,
     EnvParams,
+    EnvState,
     Excavator,
     check_params,
     default_params,
 )  # fmt: skip
 from excavator_env.envs.core import reset as core_reset
 from excavator_env.envs.core import step as core_step
+from excavator_env.envs.transfer import FlatLayout, HostLayout, pack
 from excavator_env.envs.vector import autoreset_functions
 
 ACTION_NAMES = {
@@ -51,81 +53,55 @@ def check_actions(actions: Any, shape: tuple[int, ...], mode: str) -> np.ndarray
     return array
 
 
-class HostLayout(NamedTuple):
-    """How a vector env's compiled step packs the outputs the host reads into one array
-    (:func:`pack`): one transfer brings them all, where 39 took 0.75 ms a step at 1,024 envs,
-    a tenth of the step."""
-
-    treedef: Any
-    columns: tuple[slice, ...]  # each leaf's columns of the packed array
-    shapes: tuple[tuple[int, ...], ...]  # each leaf's shape after the batch axis
-    dtypes: tuple[np.dtype, ...]
-
-    @classmethod
-    def of(cls, outputs: Any) -> HostLayout:
-        """The layout of batched ``outputs`` (arrays or shape structs, the batch axis first)."""
-        leaves, treedef = jax.tree.flatten(outputs)
-        shapes = tuple(leaf.shape[1:] for leaf in leaves)
-        ends = np.cumsum([int(np.prod(shape)) for shape in shapes]).tolist()
-        columns = tuple(slice(a, b) for a, b in zip([0, *ends[:-1]], ends, strict=True))
-        return cls(treedef, columns, shapes, tuple(np.dtype(leaf.dtype) for leaf in leaves))
-
-    def unpack(self, packed: np.ndarray) -> Any:
-        """The outputs from ``packed`` (num_envs, width): views of one writable copy (a copy per
-        leaf took 0.18 ms a step), contiguous where a leaf has several columns."""
-        host = np.array(packed)
-        leaves = []
-        for columns, shape, dtype in zip(self.columns, self.shapes, self.dtypes, strict=True):
-            leaf = host[:, columns].reshape((host.shape[0], *shape))
-            if dtype != host.dtype:
-                leaf = leaf.astype(dtype)
-            elif shape:
-                leaf = np.ascontiguousarray(leaf)
-            leaves.append(leaf)
-        return jax.tree.unflatten(self.treedef, leaves)
-
-
-def pack(outputs: Any, batch_ndim: int) -> Array:
-    """Every leaf of ``outputs`` flattened after its ``batch_ndim`` batch axes and concatenated
-    in the widest float type (booleans as 0 and 1, exactly)."""
-    leaves = jax.tree.leaves(outputs)
-    wide = jnp.result_type(*[leaf for leaf in leaves if leaf.dtype != jnp.bool_])
-    flat = [jnp.reshape(leaf, (*leaf.shape[:batch_ndim], -1)).astype(wide) for leaf in leaves]
-    return jnp.concatenate(flat, axis=-1)
-
-
 class SingleFunctions(NamedTuple):
-    """One configuration's compiled ``reset(key, params)`` and ``step(state, action, params) ->
-    (state, packed)``: ``packed`` holds the observation, then ``(reward, terminated, truncated,
-    info)``, every one a scalar, laid out as ``scalars`` says."""
+    """One configuration's compiled ``reset(key, params) -> (obs, state)`` and ``step(state,
+    action, params) -> (state, packed)``, state and params as :class:`FlatLayout` buffers:
+    ``packed`` holds the observation, then ``(reward, terminated, truncated, info)``, every one
+    a scalar, laid out as ``scalars`` says."""
 
     reset: Callable
     step: Callable
+    state: FlatLayout
     scalars: Any  # treedef of (reward, terminated, truncated, info)
 
 
 @functools.cache
-def single_functions(core: Excavator) -> SingleFunctions:
-    """Compiled once per configuration (a frozen dataclass, hashed by value) and shared by every
-    env of it. The configuration is bound, not a static argument: jit's static-argument path
-    cost 0.45 ms a call. Params stay arguments, so that ``set_params`` never recompiles."""
+def single_functions(core: Excavator, params: FlatLayout) -> SingleFunctions:
+    """Compiled once per configuration (a frozen dataclass, hashed by value) and params layout,
+    and shared by every env of them. The configuration is bound, not a static argument: jit's
+    static-argument path cost 0.45 ms a call. Params are buffers passed on every call, so that
+    ``set_params`` with params of the same layout never recompiles; state and params cross as
+    one buffer per dtype (:mod:`excavator_env.envs.transfer`)."""
 
     def host_outputs(outputs):
         obs, _, reward, terminated, truncated, info = outputs
         return obs, (reward, terminated, truncated, info._asdict())
 
-    def step(state, action, params):
-        outputs = core_step(core, None, state, action, params)
-        return outputs[1], pack(host_outputs(outputs), 0)
+    def reset_tree(key, param_buffers):
+        return core_reset(core, key, params.unpack(param_buffers))
 
-    params = default_params(core)
-    state = jax.eval_shape(partial(core_reset, core), jax.random.PRNGKey(0), params)[1]
+    key = jax.ShapeDtypeStruct((2,), jnp.uint32)
+    state = FlatLayout.of(jax.eval_shape(reset_tree, key, params.structs())[1])
+
+    def reset(key, param_buffers):
+        obs, new = reset_tree(key, param_buffers)
+        return obs, state.pack(new)
+
+    def outputs(state_buffers, action, param_buffers):
+        return core_step(
+            core, None, state.unpack(state_buffers), action, params.unpack(param_buffers)
+        )
+
+    def step(state_buffers, action, param_buffers):
+        out = outputs(state_buffers, action, param_buffers)
+        return state.pack(out[1]), pack(host_outputs(out), 0)
+
     action = jax.ShapeDtypeStruct((core.action_size,), jnp.float32)
-    outputs = jax.eval_shape(partial(core_step, core, None), state, action, params)
-    leaves, treedef = jax.tree.flatten(host_outputs(outputs)[1])
+    probe = jax.eval_shape(outputs, state.structs(), action, params.structs())
+    leaves, treedef = jax.tree.flatten(host_outputs(probe)[1])
     if any(leaf.shape for leaf in leaves):
         raise ValueError("single_functions: every step output but the observation must be scalar")
-    return SingleFunctions(jax.jit(partial(core_reset, core)), jax.jit(step), treedef)
+    return SingleFunctions(jax.jit(reset), jax.jit(step), state, treedef)
 
 
 def _spaces(core: Excavator) -> tuple[gym.spaces.Box, gym.spaces.Box]:
@@ -222,8 +198,8 @@ class ExcavatorEnv(gym.Env):
         cycle: str = "jcmas_digging",
         action_mode: str = "valves",
         reward: dict[str, Any] | None = None,
-        control_dt: float = 0.02,
-        sim_dt: float = 0.002,
+        control_dt: float = DEFAULT_CONTROL_DT,
+        sim_dt: float = DEFAULT_SIM_DT,
         render_mode: str | None = None,
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -234,13 +210,23 @@ class ExcavatorEnv(gym.Env):
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "render_fps": round(1.0 / control_dt)}
         self._chain = None  # JAX key chain of this env's episodes
-        self._state = None
+        self._state = None  # the episode's state as its layout's device buffers
 
     def set_params(self, params: EnvParams) -> None:
         """Replace the params pytree (domain randomisation, other reward weights). They are put
-        on the device once: Python-number leaves would be converted on every step."""
+        on the device once, packed into one buffer per dtype (:class:`FlatLayout`); params of
+        the same structure and shapes share the compiled step."""
         check_params(params)
         self.params = jax.device_put(params)
+        layout = FlatLayout.of(params)
+        self._functions = single_functions(self.core, layout)
+        self._params = jax.device_put(layout.pack_host(params))
+
+    @property
+    def state(self) -> EnvState | None:
+        """The current episode's state (None before the first reset), unpacked from the
+        device buffers the compiled step keeps it in."""
+        return None if self._state is None else self._functions.state.unpack(self._state)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
@@ -248,18 +234,17 @@ class ExcavatorEnv(gym.Env):
             start = seed if seed is not None else int(self.np_random.integers(2**SEED_BITS))
             self._chain = jax.random.PRNGKey(start)
         self._chain, key = jax.random.split(self._chain)
-        obs, self._state = single_functions(self.core).reset(key, self.params)
+        obs, self._state = self._functions.reset(key, self._params)
         return np.asarray(obs), {}
 
     def step(self, action):
         if self._state is None:
             raise RuntimeError("step before reset: call reset() first")
         action = check_actions(action, self.action_space.shape, self.core.action_mode)
-        compiled = single_functions(self.core)
-        self._state, packed = compiled.step(self._state, jnp.asarray(action), self.params)
+        self._state, packed = self._functions.step(self._state, action, self._params)
         packed = np.asarray(packed)
         reward, terminated, truncated, info = jax.tree.unflatten(
-            compiled.scalars, packed[OBS_SIZE:].tolist()
+            self._functions.scalars, packed[OBS_SIZE:].tolist()
         )
         return packed[:OBS_SIZE].astype(np.float32), reward, bool(terminated), bool(truncated), info
 
@@ -268,7 +253,7 @@ class ExcavatorEnv(gym.Env):
             return None
         from excavator_env.envs.render import render_rgb
 
-        return render_rgb(self.core, self.params, self._state)
+        return render_rgb(self.core, self.params, self.state)
 
 
 class ExcavatorVectorEnv(VectorEnv):
@@ -291,8 +276,8 @@ class ExcavatorVectorEnv(VectorEnv):
         cycle: str = "jcmas_digging",
         action_mode: str = "valves",
         reward: dict[str, Any] | None = None,
-        control_dt: float = 0.02,
-        sim_dt: float = 0.002,
+        control_dt: float = DEFAULT_CONTROL_DT,
+        sim_dt: float = DEFAULT_SIM_DT,
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         params: EnvParams | None = None,
         render_mode: str | None = None,

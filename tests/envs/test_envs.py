@@ -274,6 +274,21 @@ def test_sb3_vec_env_trains_ppo():
     assert np.all(np.isfinite(reward)) and len(infos) == 8
 
 
+def test_single_env_set_params_keeps_its_compiled_step():
+    """Params of the same layout (per-episode randomisation) reuse the single env's compiled
+    step: set_params never recompiles (issue 15 item 4)."""
+    env = ExcavatorEnv()
+    env.reset(seed=0)
+    env.step(np.zeros(3, np.float32))
+    step = env._functions.step
+    compiled = step._cache_size()
+    env.set_params(eqx.tree_at(lambda p: p.randomisation.payload_max, env.params, 10.0))
+    env.reset(seed=1)
+    env.step(np.zeros(3, np.float32))
+    assert env._functions.step is step and step._cache_size() == compiled
+    assert 0.0 <= float(env.state.payload) <= 10.0
+
+
 def test_episode_randomness_comes_from_the_reset_key():
     env = ExcavatorEnv()
     randomised = eqx.tree_at(
@@ -286,4 +301,4 @@ def test_episode_randomness_comes_from_the_reset_key():
     again = env.reset(seed=1)[0]
     np.testing.assert_array_equal(first[0], again)
     assert not np.allclose(first[0], first[1])
-    assert 0 < env._state.payload < 20.0 and 0 <= int(env._state.step) <= 50
+    assert 0 < env.state.payload < 20.0 and 0 <= int(env.state.step) <= 50
