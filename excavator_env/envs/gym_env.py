@@ -220,7 +220,15 @@ class ExcavatorEnv(gym.Env):
         self.params = jax.device_put(params)
         layout = FlatLayout.of(params)
         self._functions = single_functions(self.core, layout)
-        self._params = jax.device_put(layout.pack_host(params))
+        self._params = jax.device_put(layout.pack(params, np))
+
+    def __getstate__(self) -> dict[str, Any]:
+        # the compiled functions do not pickle (SubprocVecEnv, copies): rebuilt from the cache
+        return {k: v for k, v in self.__dict__.items() if k != "_functions"}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._functions = single_functions(self.core, FlatLayout.of(self.params))
 
     @property
     def state(self) -> EnvState | None:

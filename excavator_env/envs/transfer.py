@@ -59,20 +59,12 @@ class FlatLayout(NamedTuple):
             for group in self.groups
         )  # fmt: skip
 
-    def pack(self, tree: Any) -> tuple[Array, ...]:
-        """One flat array per dtype of ``groups`` (jnp: inside or outside ``jit``)."""
+    def pack(self, tree: Any, xp: Any = jnp) -> tuple[Any, ...]:
+        """One flat array per dtype of ``groups``, built with the array module ``xp``: ``jnp``
+        (inside or outside ``jit``) or ``numpy`` (a pytree on the host: nothing to compile)."""
         leaves = self.treedef.flatten_up_to(tree)
         return tuple(
-            jnp.concatenate([jnp.ravel(jnp.asarray(leaf, group)) for leaf, dtype in
-                             zip(leaves, self.dtypes, strict=True) if dtype == group])
-            for group in self.groups
-        )  # fmt: skip
-
-    def pack_host(self, tree: Any) -> tuple[np.ndarray, ...]:
-        """:meth:`pack` in numpy, for a pytree on the host: nothing to compile."""
-        leaves = self.treedef.flatten_up_to(tree)
-        return tuple(
-            np.concatenate([np.ravel(np.asarray(leaf, group)) for leaf, dtype in
+            xp.concatenate([xp.ravel(xp.asarray(leaf, group)) for leaf, dtype in
                             zip(leaves, self.dtypes, strict=True) if dtype == group])
             for group in self.groups
         )  # fmt: skip

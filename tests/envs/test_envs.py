@@ -5,6 +5,7 @@ stable-baselines3 (and with it torch) is imported inside the tests that need it,
 rest of the suite runs without torch loaded.
 """
 
+import pickle
 import warnings
 
 import equinox as eqx
@@ -287,6 +288,16 @@ def test_single_env_set_params_keeps_its_compiled_step():
     env.step(np.zeros(3, np.float32))
     assert env._functions.step is step and step._cache_size() == compiled
     assert 0.0 <= float(env.state.payload) <= 10.0
+
+
+def test_a_pickled_single_env_steps_on_as_the_original():
+    """SubprocVecEnv and copies pickle the env mid-episode; its compiled step is rebuilt."""
+    env = ExcavatorEnv()
+    env.reset(seed=0)
+    env.step(np.zeros(3, np.float32))
+    copy = pickle.loads(pickle.dumps(env))
+    action = np.full(3, 0.5, np.float32)
+    np.testing.assert_array_equal(copy.step(action)[0], env.step(action)[0])
 
 
 def test_episode_randomness_comes_from_the_reset_key():
