@@ -21,6 +21,9 @@ def test_a_teacher_without_a_pump_law_on_the_circuit_is_named():
         teacher(core, core.default_params, "classic_load_sensing")
 
 
+PUMP_ENTRY_ATOL = 1e-6  # [-] the teacher's pump entry is float32, the expected value float64
+
+
 def test_an_open_centre_teacher_holds_its_drive_speed():
     """``tuned_drive_speed``'s speed as the env's pump entry (its tuned value from
     baselines/tuned.json); a learned strategy is never a teacher."""
@@ -33,7 +36,8 @@ def test_an_open_centre_teacher_holds_its_drive_speed():
     speed = load_tuned("tuned_drive_speed", "jcb_micro").value
     action, _ = act(carry0, jnp.zeros(OBS_SIZE))
     assert float(action[0]) == pytest.approx(
-        2.0 * (speed - drive.speed_min) / (drive.speed_max - drive.speed_min) - 1.0, abs=1e-6
+        2.0 * (speed - drive.speed_min) / (drive.speed_max - drive.speed_min) - 1.0,
+        abs=PUMP_ENTRY_ATOL,
     )
     with pytest.raises(ValueError, match=r"'learned_drive_speed' has no pump command"):
         teacher(core, params, "learned_drive_speed")

@@ -66,22 +66,22 @@ class SingleFunctions(NamedTuple):
 
 
 @functools.cache
-def single_functions(core: Excavator, params: FlatLayout) -> SingleFunctions:
-    """Compiled once per configuration (a frozen dataclass, hashed by value) and params layout,
-    and shared by every env of them. The configuration is bound, not a static argument: jit's
-    static-argument path cost 0.45 ms a call. Params are buffers passed on every call, so that
-    ``set_params`` with params of the same layout never recompiles; state and params cross as
-    one buffer per dtype (:mod:`excavator_env.envs.transfer`)."""
+def single_functions(core: Excavator, layout: FlatLayout) -> SingleFunctions:
+    """Compiled once per configuration (a frozen dataclass, hashed by value) and params
+    ``layout``, and shared by every env of them. The configuration is bound, not a static
+    argument: jit's static-argument path cost 0.45 ms a call. Params are buffers passed on
+    every call, so that ``set_params`` with params of the same layout never recompiles; state
+    and params cross as one buffer per dtype (:mod:`excavator_env.envs.transfer`)."""
 
     def host_outputs(outputs):
         obs, _, reward, terminated, truncated, info = outputs
         return obs, (reward, terminated, truncated, info._asdict())
 
     def reset_tree(key, param_buffers):
-        return core_reset(core, key, params.unpack(param_buffers))
+        return core_reset(core, key, layout.unpack(param_buffers))
 
     key = jax.ShapeDtypeStruct((2,), jnp.uint32)
-    state = FlatLayout.of(jax.eval_shape(reset_tree, key, params.structs())[1])
+    state = FlatLayout.of(jax.eval_shape(reset_tree, key, layout.structs())[1])
 
     def reset(key, param_buffers):
         obs, new = reset_tree(key, param_buffers)
@@ -89,7 +89,7 @@ def single_functions(core: Excavator, params: FlatLayout) -> SingleFunctions:
 
     def outputs(state_buffers, action, param_buffers):
         return core_step(
-            core, None, state.unpack(state_buffers), action, params.unpack(param_buffers)
+            core, None, state.unpack(state_buffers), action, layout.unpack(param_buffers)
         )
 
     def step(state_buffers, action, param_buffers):
@@ -97,7 +97,7 @@ def single_functions(core: Excavator, params: FlatLayout) -> SingleFunctions:
         return state.pack(out[1]), pack(host_outputs(out), 0)
 
     action = jax.ShapeDtypeStruct((core.action_size,), jnp.float32)
-    probe = jax.eval_shape(outputs, state.structs(), action, params.structs())
+    probe = jax.eval_shape(outputs, state.structs(), action, layout.structs())
     leaves, treedef = jax.tree.flatten(host_outputs(probe)[1])
     if any(leaf.shape for leaf in leaves):
         raise ValueError("single_functions: every step output but the observation must be scalar")
@@ -213,11 +213,11 @@ class ExcavatorEnv(gym.Env):
         self._state = None  # the episode's state as its layout's device buffers
 
     def set_params(self, params: EnvParams) -> None:
-        """Replace the params pytree (domain randomisation, other reward weights). They are put
-        on the device once, packed into one buffer per dtype (:class:`FlatLayout`); params of
-        the same structure and shapes share the compiled step."""
+        """Replace the params pytree (domain randomisation, other reward weights). The step
+        reads them as one device buffer per dtype (:class:`FlatLayout`), put there once;
+        params of the same structure and shapes share the compiled step."""
         check_params(params)
-        self.params = jax.device_put(params)
+        self.params = params
         layout = FlatLayout.of(params)
         self._functions = single_functions(self.core, layout)
         self._params = jax.device_put(layout.pack(params, np))

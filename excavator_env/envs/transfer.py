@@ -52,12 +52,10 @@ class FlatLayout(NamedTuple):
 
     def structs(self) -> tuple[jax.ShapeDtypeStruct, ...]:
         """The buffers' shapes and dtypes, for ``jax.eval_shape``."""
-        return tuple(
-            jax.ShapeDtypeStruct((sum(int(np.prod(shape)) for shape, dtype in
-                                      zip(self.shapes, self.dtypes, strict=True)
-                                      if dtype == group),), group)
-            for group in self.groups
-        )  # fmt: skip
+        ends = {group: 0 for group in self.groups}
+        for dtype, (_, stop) in zip(self.dtypes, self.spans, strict=True):
+            ends[dtype] = max(ends[dtype], stop)
+        return tuple(jax.ShapeDtypeStruct((ends[group],), group) for group in self.groups)
 
     def pack(self, tree: Any, xp: Any = jnp) -> tuple[Any, ...]:
         """One flat array per dtype of ``groups``, built with the array module ``xp``: ``jnp``
