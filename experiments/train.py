@@ -31,7 +31,7 @@ from tqdm import tqdm
 from baselines.tuned import within_budget
 from controllers import policy
 from excavator_env.energy import SHARE_KEYS
-from excavator_env.envs.core import EnvParams, Excavator, RandomisationParams, default_params
+from excavator_env.envs.core import EnvParams, Excavator, default_params, randomisation_params
 from excavator_env.envs.motions import per_env_references, random_motions, reference_axes
 from excavator_env.fingerprint import code_fingerprint
 from experiments.evaluate import episode_record, policy_episode
@@ -73,8 +73,10 @@ def env_and_params(config: TrainConfig) -> tuple[Excavator, EnvParams, EnvParams
     core = Excavator.make(e.machine, e.circuit, e.cycle, e.action_mode,
                           e.integrator.control_dt, e.integrator.sim_dt)  # fmt: skip
     evaluation = default_params(core, e.reward.model_dump())
-    training = eqx.tree_at(lambda p: p.randomisation, evaluation,
-                           RandomisationParams(**e.randomisation.model_dump()))  # fmt: skip
+    randomisation = randomisation_params(
+        e.randomisation.model_dump(), evaluation.machine, int(evaluation.cycle_steps)
+    )
+    training = eqx.tree_at(lambda p: p.randomisation, evaluation, randomisation)
     return core, training, evaluation
 
 

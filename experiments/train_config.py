@@ -15,6 +15,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, Field, model_validator
 
+from excavator_env.envs.core import RANDOMISATION_LIMITS
 from experiments.config import STRICT, IntegratorSection, RewardSection
 
 
@@ -22,10 +23,12 @@ class RandomisationSection(BaseModel):
     """Per-episode randomness drawn from the reset key (all zero: the cycle as designed)."""
 
     model_config = STRICT
-    start_offset: int = Field(0, ge=0)  # [control steps]
-    start_noise: float = Field(0.0, ge=0.0, le=0.1)  # [-] std, fraction of stroke
-    payload_max: float = Field(0.0, ge=0.0)  # [kg]
-    temperature_range: float = Field(0.0, ge=0.0, le=40.0)  # [K]
+    start_offset: int = Field(0, ge=0)  # [control steps], below the cycle's length
+    start_noise: float = Field(0.0, ge=0.0, le=RANDOMISATION_LIMITS["start_noise"][1])  # [-] std
+    payload_max: float = Field(0.0, ge=0.0)  # [kg], up to the front's mass
+    temperature_range: float = Field(
+        0.0, ge=0.0, le=RANDOMISATION_LIMITS["temperature_range"][1]
+    )  # [K]
 
 
 class MotionsSection(BaseModel):

@@ -2,6 +2,7 @@
 strict configs, checkpoints refused for another env; SB3 PPO and SAC and rl-zoo3 smoke runs
 (a few updates each; long runs are scripts)."""
 
+import csv
 import json
 import os
 import subprocess
@@ -135,8 +136,10 @@ def test_sb3_trains_exports_and_evaluates_as_jax(tmp_path, config):
 
 
 def test_rl_zoo3_trains_and_its_model_evaluates(tmp_path):
-    """rl-zoo3 as a client: its train script on the shipped hyperparameters for two updates,
-    then its saved model, exported with its VecNormalize statistics, run by the JAX evaluator."""
+    """rl-zoo3 as a client on the batched VecEnv (``python -m excavator_env.zoo``): its train
+    script on the shipped hyperparameters for two updates, every episode's ledger in its monitor
+    CSV, then its saved model, exported with its VecNormalize statistics, run by the JAX
+    evaluator."""
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecNormalize
 
@@ -145,14 +148,22 @@ def test_rl_zoo3_trains_and_its_model_evaluates(tmp_path):
     from experiments.train_config import TrainConfig
     from experiments.trainers.sb3 import export_policy
 
-    cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env",
-           "excavator_env/Excavator-v0", "--gym-packages", "excavator_env", "--conf-file",
-           "experiments/configs/rl_zoo3/ppo.yml", "-f", str(tmp_path), "-n", "1024", "--seed",
-           "0", "--eval-freq", "-1", "-params", "n_steps:64", "batch_size:128"]  # fmt: skip
-    subprocess.run(cmd, check=True, capture_output=True, timeout=600)
-    run = tmp_path / "ppo" / "excavator_env-Excavator-v0_1"
     with open("experiments/configs/rl_zoo3/ppo.yml") as fh:
         kwargs = yaml.safe_load(fh)["excavator_env/Excavator-v0"]["env_kwargs"]
+    # rl-zoo3's --env-kwargs replace the file's: all of them, and episodes that start anywhere
+    # in the cycle, so that some end within the run
+    given = [f"{k}:{v!r}" for k, v in kwargs.items()] + ["randomisation:dict(start_offset=787)"]
+    cmd = [sys.executable, "-m", "excavator_env.zoo", "train", "--algo", "ppo", "--env",
+           "excavator_env/Excavator-v0", "--conf-file", "experiments/configs/rl_zoo3/ppo.yml",
+           "-f", str(tmp_path), "-n", "1024", "--seed", "0", "--eval-freq", "-1",
+           "--env-kwargs", *given, "-params", "n_steps:64", "batch_size:128"]  # fmt: skip
+    subprocess.run(cmd, check=True, capture_output=True, timeout=600)
+    run = tmp_path / "ppo" / "excavator_env-Excavator-v0_1"
+    # one batched VecEnv: rl-zoo3 built one Monitor, which holds every env's episodes
+    assert [p.name for p in run.glob("*.monitor.csv")] == ["0.monitor.csv"]
+    with open(run / "0.monitor.csv") as fh:
+        episodes = list(csv.DictReader(line for line in fh if not line.startswith("#")))
+    assert episodes and all(float(e["ledger/input"]) > float(e["ledger/pav"]) for e in episodes)
     from excavator_env.envs.gym_env import ExcavatorEnv
 
     vec = ExcavatorVecEnv(env=ExcavatorEnv(**kwargs), num_envs=1)

@@ -60,7 +60,25 @@ STATE_KEYS = ("actuator_work", "fluid_stored")  # state functions: energy stored
 # negative actuator work and as the losses it feeds). tests/envs/test_reward.py checks it.
 STEP_ENERGY_BOUND = 8.0
 TERMINAL_MARGIN = 1.0  # [-] a terminated episode returns at least this less than a completed one
-OBS_SIZE = 3 + 3 + 6 + 2 + 2 + 3 * (1 + len(PREVIEW)) + 3 + 1
+JOINTS = ("boom", "arm", "bucket")
+# the observation's entries in the order _observation builds them: (quantity, unit, scaling to
+# O(1)); docs/environments.md's table is checked against it (tests/envs/test_docs_tables.py)
+OBSERVATION_TABLE = (
+    *[(f"{j} stroke", "m", "2 x / stroke - 1") for j in JOINTS],
+    *[(f"{j} rod velocity", "m/s", "v / (rated pump flow / rod-side area)") for j in JOINTS],
+    *[(f"{j} cap-side pressure", "Pa", "gauge / highest relief setting") for j in JOINTS],
+    *[(f"{j} rod-side pressure", "Pa", "gauge / highest relief setting") for j in JOINTS],
+    ("pump delivery pressure", "Pa", "gauge / highest relief setting"),
+    ("LS pressure", "Pa", "gauge / highest relief setting"),
+    ("pump displacement fraction", "-", "as is, [0, 1]"),
+    ("drive speed", "rad/s", "/ nominal speed"),
+    *[(f"{j} reference stroke, {when}", "m", "as the strokes")
+      for when in ("end of this step", *[f"{k * DEFAULT_CONTROL_DT:.1f} s later" for k in PREVIEW])
+      for j in JOINTS],
+    *[(f"{j} operator spool command", "-", "as is, [-1, 1]") for j in JOINTS],
+    ("cycle phase", "-", "step / cycle steps"),
+)  # fmt: skip
+OBS_SIZE = len(OBSERVATION_TABLE)
 OBS_PUMP_PRESSURE, OBS_LS_PRESSURE = 12, 13  # gauge, over EnvParams.pressure_scale
 OBS_OPERATOR_SPOOL = slice(OBS_SIZE - 4, OBS_SIZE - 1)  # the operator's spool commands
 OBS_CYCLE_PHASE = OBS_SIZE - 1  # step / cycle steps
@@ -88,6 +106,45 @@ class RandomisationParams(eqx.Module):
     start_noise: float  # [-] std of the start strokes' offset, as a fraction of stroke
     payload_max: float  # [kg] payload at the bucket, uniform in [0, this]
     temperature_range: float  # [K] oil temperature, uniform within +- this of the machine's
+
+
+RANDOMISATION_LIMITS = {  # each key's accepted range (inclusive); why each bound is there:
+    "start_offset": (0, None),  # [control steps] up to the cycle's last step (cycle-dependent)
+    # [-] std: a 2.5-sigma start error stays inside LOST_TRACK, so noise alone rarely ends one
+    "start_noise": (0.0, 0.1),
+    "payload_max": (0.0, None),  # [kg] up to the front's own mass (machine-dependent)
+    # [K] the Walther viscosity law is fitted at 40 and 100 C; +-40 K around the machines'
+    # 22-50 C spans -18 to 90 C, the range an excavator's oil sees in service
+    "temperature_range": (0.0, 40.0),
+}
+
+
+def randomisation_params(
+    config: dict[str, Any] | None, machine: MachineParams, cycle_steps: int
+) -> RandomisationParams:
+    """:class:`RandomisationParams` from ``{field: value}`` (missing fields 0: off). Unknown
+    keys, non-finite values and values outside :data:`RANDOMISATION_LIMITS` are errors naming
+    the key: ``start_offset`` an integer below ``cycle_steps``, ``payload_max`` at most the
+    front's mass (``machine.linkage.mass`` summed) [kg]."""
+    config = dict(config or {})
+    unknown = set(config) - set(RANDOMISATION_LIMITS)
+    if unknown:
+        raise ValueError(f"randomisation: unknown keys {sorted(unknown)}; "
+                         f"known: {sorted(RANDOMISATION_LIMITS)}")  # fmt: skip
+    upper = {"start_offset": cycle_steps - 1,
+             "payload_max": float(np.sum(machine.linkage.mass))}  # fmt: skip
+    values = {}
+    for key, (low, high) in RANDOMISATION_LIMITS.items():
+        value = config.get(key, low)
+        high = upper.get(key, high)
+        if key == "start_offset" and not (isinstance(value, int | np.integer)
+                                          and not isinstance(value, bool)):  # fmt: skip
+            raise ValueError(f"randomisation.start_offset: an integer number of control steps, "
+                             f"got {value!r}")  # fmt: skip
+        if not (np.isfinite(value) and low <= value <= high):
+            raise ValueError(f"randomisation.{key}: {value!r} is outside [{low}, {high}]")
+        values[key] = int(value) if key == "start_offset" else float(value)
+    return RandomisationParams(**values)
 
 
 class EnvParams(eqx.Module):
@@ -304,8 +361,14 @@ def _pressure_scale(machine: MachineParams) -> float:
     return float(np.max(reliefs) - p_t)
 
 
-def default_params(env: Excavator, reward: dict[str, Any] | None = None) -> EnvParams:
-    """:class:`EnvParams` for ``env`` with the reward config ``reward`` (:func:`reward_params`)."""
+def default_params(
+    env: Excavator,
+    reward: dict[str, Any] | None = None,
+    randomisation: dict[str, Any] | None = None,
+) -> EnvParams:
+    """:class:`EnvParams` for ``env`` with the reward config ``reward`` (:func:`reward_params`)
+    and the per-episode ``randomisation`` (:func:`randomisation_params`; default: off, every
+    reset gives the same episode whatever its key)."""
     machine = get_machine(env.machine_name)
     cycle = get_cycle(env.cycle_name, machine, env.control_dt)
     cyl = machine.cylinders
@@ -318,9 +381,7 @@ def default_params(env: Excavator, reward: dict[str, Any] | None = None) -> EnvP
         cycle_steps=jnp.asarray(cycle.n_steps, jnp.int32),
         theta_guess=theta_guess,
         reward=reward_params(machine, env.control_dt, reward),
-        randomisation=RandomisationParams(
-            start_offset=0, start_noise=0.0, payload_max=0.0, temperature_range=0.0
-        ),
+        randomisation=randomisation_params(randomisation, machine, cycle.n_steps),
         pressure_scale=_pressure_scale(machine),
         # the whole pump flow into one rod side
         velocity_scale=jnp.asarray(_rated_flow(machine) / cyl.area_b),
@@ -379,13 +440,13 @@ def _operator_suggestion(env: Excavator, params: EnvParams, op_state, strokes: A
 def _observation(
     params: EnvParams, machine: MachineParams, state: EnvState, out: dict[str, Array]
 ) -> Array:
-    """The observation vector (table in :class:`excavator_env.envs.gym_env.ExcavatorEnv`) from
-    the plant's outputs ``out``."""
+    """The observation vector, entries as :data:`OBSERVATION_TABLE` lists them, from the
+    plant's outputs ``out``."""
     stroke = machine.linkage.cylinder_stroke
     p_t, p_scale = machine.fluid.p_tank, params.pressure_scale
     n = params.cycle_steps
     refs = [_reference(params, state.step + d)[0] for d in (0, *PREVIEW)]
-    return jnp.concatenate([
+    obs = jnp.concatenate([
         2.0 * out["x"] / stroke - 1.0,
         out["v"] / params.velocity_scale,
         (out["p_a"] - p_t) / p_scale,
@@ -395,7 +456,9 @@ def _observation(
         *[2.0 * r / stroke - 1.0 for r in refs],
         state.operator_spool,
         jnp.reshape(state.step / n, (1,)),
-    ]).clip(-OBS_BOUND, OBS_BOUND).astype(jnp.float32)  # fmt: skip
+    ])  # fmt: skip
+    assert obs.shape == (OBS_SIZE,), "OBSERVATION_TABLE and the observation disagree"
+    return obs.clip(-OBS_BOUND, OBS_BOUND).astype(jnp.float32)
 
 
 def standby_state(env: Excavator, machine: MachineParams, theta0: Array) -> Any:

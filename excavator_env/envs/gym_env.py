@@ -13,6 +13,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from jax import numpy as jnp
 
+from excavator_env.energy import LEDGER_KEYS
 from excavator_env.envs.core import (
     DEFAULT_CONTROL_DT,
     DEFAULT_SIM_DT,
@@ -34,6 +35,9 @@ ACTION_NAMES = {
     "pump": ("pump",),
     "pump_valves": ("pump", "boom", "arm", "bucket"),
 }
+# [J] the ended episode's ledger by category as flat keys, in the info of an episode's last
+# step (single env and SB3 VecEnv): what Monitor/VecMonitor(info_keywords=...) can record
+LEDGER_INFO_KEYS = {key: f"ledger/{key}" for key in LEDGER_KEYS}
 SEED_BITS = 31  # unseeded resets draw their JAX seed from the env's np_random in [0, 2^31)
 # Keys are raw uint32 pairs (jax.random.PRNGKey), so that a batched select can pick between them
 
@@ -51,6 +55,25 @@ def check_actions(actions: Any, shape: tuple[int, ...], mode: str) -> np.ndarray
             f"action{list(index)} ({name}) is {array[index]}: actions must be finite, in [-1, 1]"
         )
     return array
+
+
+SUPPORTED_AUTORESET = (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP)
+
+
+def autoreset_mode_of(mode: AutoresetMode | str) -> AutoresetMode:
+    """The mode from the enum, its value (``"NextStep"``) or its name (``"NEXT_STEP"``); a
+    ValueError listing the accepted spellings otherwise."""
+    given = mode
+    if isinstance(mode, str) and mode in AutoresetMode.__members__:
+        mode = AutoresetMode[mode]
+    try:
+        mode = AutoresetMode(mode)
+    except ValueError:
+        mode = None
+    if mode not in SUPPORTED_AUTORESET:
+        spellings = [f"{m.name!r} or {m.value!r}" for m in SUPPORTED_AUTORESET]
+        raise ValueError(f"autoreset_mode: {given!r}; supported: {', '.join(spellings)}")
+    return mode
 
 
 class SingleFunctions(NamedTuple):
@@ -136,17 +159,18 @@ class ExcavatorEnv(gym.Env):
 
     ## Observation space
 
-    ``Box(-10, 10, (32,), float32)``, each entry O(1) (clipped to the bounds):
+    ``Box(-10, 10, (32,), float32)``, each entry O(1) (clipped to the bounds); entry by entry
+    with units in ``excavator_env.envs.core.OBSERVATION_TABLE`` and docs/environments.md:
 
-    | index | observation | scaling |
+    | index | observation (boom, arm, bucket where 3) | scaling |
     |---|---|---|
-    | 0-2 | strokes | ``2 x / stroke - 1`` |
-    | 3-5 | rod velocities | over the whole pump flow into the rod side |
-    | 6-8, 9-11 | cap-side, rod-side chamber pressures | gauge, over the highest relief |
-    | 12, 13 | pump delivery and LS pressure | gauge, over the highest relief |
-    | 14, 15 | displacement fraction, drive speed over nominal | - |
-    | 16-18 | reference strokes now | as strokes |
-    | 19-27 | reference 0.1, 0.2, 0.5 s ahead (3 each) | as strokes |
+    | 0-2 | strokes [m] | ``2 x / stroke - 1`` |
+    | 3-5 | rod velocities [m/s] | over the speed at which the rated pump flow fills the rod side |
+    | 6-8, 9-11 | cap-side, rod-side chamber pressures [Pa] | gauge, over the highest relief |
+    | 12, 13 | pump delivery and LS pressure [Pa] | gauge, over the highest relief |
+    | 14, 15 | displacement fraction [-], drive speed [rad/s] | -, over nominal |
+    | 16-18 | reference strokes at the end of this step [m] | as strokes |
+    | 19-27 | reference strokes 0.1, 0.2, 0.5 s later (3 each) | as strokes |
     | 28-30 | the operator's spool commands for this step | [-1, 1] |
     | 31 | cycle phase | step / cycle steps |
 
@@ -163,15 +187,16 @@ class ExcavatorEnv(gym.Env):
     cost, plus 1, so ending early never pays (docs/learning.md). Every term is in
     ``info["reward_terms"]`` (``energy_<k>``, ``tracking``, ``terminal``) and they sum to the
     reward. ``info`` also holds ``ledger_step``, ``ledger`` (the episode's cumulative energies)
-    and ``residual``.
+    and ``residual``; an episode's last step adds its ledger as flat keys ``ledger/<key>`` [J],
+    for ``Monitor(info_keywords=...)``.
 
     ## Starting state
 
     At rest at the cycle's first pose, the chambers holding the load, the pump side at its
     circuit's standby equilibrium (spools centred; an EH pump idling under ``pump_margin_pid``).
-    ``randomisation``
-    (:class:`excavator_env.envs.core.RandomisationParams`) draws a start step, stroke noise,
-    payload and oil temperature from the reset key. All are zero by default.
+    ``randomisation`` (:func:`excavator_env.envs.core.randomisation_params`) draws a start step,
+    stroke noise, payload and oil temperature from the reset key. It is off by default, and then
+    every seed gives the same episode.
 
     ## Episode end
 
@@ -182,7 +207,9 @@ class ExcavatorEnv(gym.Env):
 
     ``machine`` (``jcb_micro``, ``casoli_9t``), ``circuit``, ``cycle`` (``jcmas_digging``,
     ``jcmas_levelling``), ``action_mode``, ``reward`` (``{"weights": {ledger_key: w},
-    "tracking": w}``), ``control_dt`` [s], ``sim_dt`` [s], ``render_mode`` (``"rgb_array"``).
+    "tracking": w}``), ``control_dt`` [s], ``sim_dt`` [s], ``render_mode`` (``"rgb_array"``),
+    ``randomisation`` (``{"start_offset": steps, "start_noise": -, "payload_max": kg,
+    "temperature_range": K}``, each 0 if left out).
 
     ## Version history
 
@@ -201,11 +228,12 @@ class ExcavatorEnv(gym.Env):
         control_dt: float = DEFAULT_CONTROL_DT,
         sim_dt: float = DEFAULT_SIM_DT,
         render_mode: str | None = None,
+        randomisation: dict[str, Any] | None = None,
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode: {render_mode!r}; supported: ['rgb_array']")
         self.core = Excavator.make(machine, circuit, cycle, action_mode, control_dt, sim_dt)
-        self.set_params(default_params(self.core, reward))
+        self.set_params(default_params(self.core, reward, randomisation))
         self.observation_space, self.action_space = _spaces(self.core)
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "render_fps": round(1.0 / control_dt)}
@@ -218,17 +246,20 @@ class ExcavatorEnv(gym.Env):
         params of the same structure and shapes share the compiled step."""
         check_params(params)
         self.params = params
+        self._renderer = None  # its figure shows the old params' reference path
         layout = FlatLayout.of(params)
         self._functions = single_functions(self.core, layout)
         self._params = jax.device_put(layout.pack(params, np))
 
     def __getstate__(self) -> dict[str, Any]:
-        # the compiled functions do not pickle (SubprocVecEnv, copies): rebuilt from the cache
-        return {k: v for k, v in self.__dict__.items() if k != "_functions"}
+        # the compiled functions do not pickle (SubprocVecEnv, copies): rebuilt from the cache;
+        # the figure is redrawn on the next render
+        return {k: v for k, v in self.__dict__.items() if k not in ("_functions", "_renderer")}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
         self._functions = single_functions(self.core, FlatLayout.of(self.params))
+        self._renderer = None
 
     @property
     def state(self) -> EnvState | None:
@@ -254,14 +285,18 @@ class ExcavatorEnv(gym.Env):
         reward, terminated, truncated, info = jax.tree.unflatten(
             self._functions.scalars, packed[OBS_SIZE:].tolist()
         )
+        if terminated or truncated:
+            info.update({name: info["ledger"][key] for key, name in LEDGER_INFO_KEYS.items()})
         return packed[:OBS_SIZE].astype(np.float32), reward, bool(terminated), bool(truncated), info
 
     def render(self):
         if self.render_mode != "rgb_array" or self._state is None:
             return None
-        from excavator_env.envs.render import render_rgb
+        if self._renderer is None:
+            from excavator_env.envs.render import FrameRenderer
 
-        return render_rgb(self.core, self.params, self.state)
+            self._renderer = FrameRenderer(self.core, self.params)
+        return self._renderer.frame(self.state)
 
 
 class ExcavatorVectorEnv(VectorEnv):
@@ -289,14 +324,15 @@ class ExcavatorVectorEnv(VectorEnv):
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         params: EnvParams | None = None,
         render_mode: str | None = None,
+        randomisation: dict[str, Any] | None = None,
     ) -> None:
         if render_mode is not None:
             raise ValueError("render_mode: the vector env does not render; use ExcavatorEnv")
-        mode = AutoresetMode(autoreset_mode)
-        if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
-            raise ValueError(f"autoreset_mode: {mode}; supported: NEXT_STEP, SAME_STEP")
+        mode = autoreset_mode_of(autoreset_mode)
         if not (isinstance(num_envs, int) and num_envs >= 1):
             raise ValueError(f"num_envs: must be an integer >= 1, got {num_envs!r}")
+        if params is not None and (reward is not None or randomisation is not None):
+            raise ValueError("params: given with reward or randomisation; set those in params")
         self.core = Excavator.make(machine, circuit, cycle, action_mode, control_dt, sim_dt)
         self.num_envs = num_envs
         self._mode = mode
@@ -305,7 +341,9 @@ class ExcavatorVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
         self.render_mode = None
-        self.set_params(default_params(self.core, reward) if params is None else params)
+        if params is None:
+            params = default_params(self.core, reward, randomisation)
+        self.set_params(params)
         self._carry = None
 
     @property

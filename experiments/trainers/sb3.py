@@ -22,7 +22,7 @@ from tqdm import tqdm
 
 from controllers import policy
 from excavator_env.envs.gym_env import ExcavatorEnv
-from excavator_env.envs.sb3 import ExcavatorVecEnv
+from excavator_env.envs.sb3 import ExcavatorVecEnv, LedgerCallback
 from experiments.train import (
     CHECKPOINT_DIR,
     env_and_params,
@@ -140,7 +140,8 @@ def train_sb3(config: TrainConfig, out_dir: str, sha: str, resume: bool) -> dict
     if remaining <= 0:  # resumed a finished run: evaluate what it saved
         directory = os.path.join(out_dir, CHECKPOINT_DIR)
         return evaluate_checkpoint(config, directory, core, evaluation, sha)
-    model.learn(total_timesteps=remaining, callback=progress, tb_log_name="sb3",
-                reset_num_timesteps=not resume)  # fmt: skip
+    # the training episodes' ledger by category beside SB3's own scalars in TensorBoard
+    model.learn(total_timesteps=remaining, callback=[progress, LedgerCallback()],
+                tb_log_name="sb3", reset_num_timesteps=not resume)  # fmt: skip
     progress.checkpoint()
     return progress.record

@@ -300,16 +300,50 @@ def test_a_pickled_single_env_steps_on_as_the_original():
     np.testing.assert_array_equal(copy.step(action)[0], env.step(action)[0])
 
 
-def test_episode_randomness_comes_from_the_reset_key():
-    env = ExcavatorEnv()
-    randomised = eqx.tree_at(
-        lambda p: (p.randomisation.start_offset, p.randomisation.start_noise,
-                   p.randomisation.payload_max),
-        env.params, (50, 0.01, 20.0),
-    )  # fmt: skip
-    env.set_params(randomised)
+RANDOMISED = {"start_offset": 50, "start_noise": 0.01, "payload_max": 20.0,
+              "temperature_range": 10.0}  # fmt: skip
+
+
+def test_episode_randomness_is_a_keyword_and_comes_from_the_seed():
+    """``randomisation=`` through ``gym.make`` and ``make_vec``: seeds then change episodes,
+    the same seed gives the same one; off (the default), every seed gives the same episode."""
+    env = gym.make(ENV_ID, randomisation=RANDOMISED)
     first = [env.reset(seed=s)[0] for s in (1, 2)]
-    again = env.reset(seed=1)[0]
-    np.testing.assert_array_equal(first[0], again)
+    np.testing.assert_array_equal(first[0], env.reset(seed=1)[0])
     assert not np.allclose(first[0], first[1])
-    assert 0 < env.state.payload < 20.0 and 0 <= int(env.state.step) <= 50
+    state = env.unwrapped.state
+    assert 0 < state.payload < 20.0 and 0 <= int(state.step) <= 50
+    plain = gym.make(ENV_ID)
+    np.testing.assert_array_equal(plain.reset(seed=1)[0], plain.reset(seed=2)[0])
+    vec = gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="vector_entry_point",
+                       randomisation=RANDOMISED)  # fmt: skip
+    obs, _ = vec.reset(seed=1)
+    # env i runs seed + i's episodes, batched (float32 rounding apart)
+    np.testing.assert_allclose(obs, np.stack(first), atol=FLOAT32_ATOL)
+
+
+@pytest.mark.parametrize(
+    ("entry", "match"),
+    [
+        ({"start_noise": 0.5}, r"randomisation\.start_noise: 0\.5 is outside \[0\.0, 0\.1\]"),
+        ({"start_offset": 2.5}, r"randomisation\.start_offset: an integer"),
+        ({"start_offset": 10_000}, r"randomisation\.start_offset: 10000 is outside \[0, 787\]"),
+        ({"payload_max": float("nan")}, r"randomisation\.payload_max"),
+        ({"temperature_range": -1.0}, r"randomisation\.temperature_range"),
+        ({"noise": 0.1}, r"randomisation: unknown keys \['noise'\]"),
+    ],
+)
+def test_a_bad_randomisation_names_its_key_and_range(entry, match):
+    with pytest.raises(ValueError, match=match):
+        ExcavatorEnv(randomisation=entry)
+
+
+@pytest.mark.parametrize("spelling", [AutoresetMode.SAME_STEP, "SameStep", "SAME_STEP"])
+def test_autoreset_mode_takes_the_enum_its_value_and_its_name(spelling):
+    vec = ExcavatorVectorEnv(1, autoreset_mode=spelling)
+    assert vec.metadata["autoreset_mode"] == AutoresetMode.SAME_STEP
+    assert ExcavatorVectorEnv(1, autoreset_mode="NEXT_STEP").metadata["autoreset_mode"] == (
+        AutoresetMode.NEXT_STEP
+    )
+    with pytest.raises(ValueError, match=r"autoreset_mode: 'DISABLED'; supported: 'NEXT_STEP'"):
+        ExcavatorVectorEnv(1, autoreset_mode="DISABLED")

@@ -11,6 +11,9 @@ excavator_env/Excavator-v0:
     cycle: jcmas_digging
     action_mode: pump
   normalize: true
+  # each episode's ledger [J] into rl-zoo3's monitor CSV and, averaged, into TensorBoard
+  monitor_kwargs: "dict(info_keywords=('ledger/input', 'ledger/pump', 'ledger/pav', 'ledger/prv', 'ledger/valves', 'ledger/compensators', 'ledger/hoses', 'ledger/actuators', 'ledger/actuator_work', 'ledger/fluid_stored', 'ledger/residual'))"
+  callback: excavator_env.envs.sb3.LedgerCallback
   n_envs: 8
   n_timesteps: !!float 1e6
   policy: MlpPolicy
