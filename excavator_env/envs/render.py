@@ -26,7 +26,7 @@ def _tip_path(params: EnvParams) -> jax.Array:
     lk = params.machine.linkage
     return jax.vmap(
         lambda x: linkage.tip_position(lk, linkage.angles_from_strokes(lk, x, params.theta_guess))
-    )(params.x_ref[: params.x_ref.shape[0]])
+    )(params.x_ref)
 
 
 @jax.jit
@@ -48,9 +48,7 @@ class FrameRenderer:
         FigureCanvasAgg(self.figure)  # its own canvas: pyplot's backend is left alone
         ax, bars = self.figure.subplots(1, 2, gridspec_kw={"width_ratios": [3, 1]})
         ax.plot(*tips.T, "--", color="0.6", lw=1, label="reference tip path")
-        joints, _ = _frame_data(params, _rest_state(params))
-        (self._front,) = ax.plot(*np.asarray(joints).T, "-o", color="tab:orange", lw=3, ms=4,
-                                 label="front")  # fmt: skip
+        (self._front,) = ax.plot([], [], "-o", color="tab:orange", lw=3, ms=4, label="front")
         ax.axhline(float(lk.ground_y), color="0.3", lw=1)
         reach = float(np.sum(np.abs(np.asarray(lk.boom_length)))
                       + np.sum(np.abs(np.asarray(lk.arm_length))))  # fmt: skip
@@ -92,9 +90,3 @@ class FrameRenderer:
         for artist in self._moving:
             self.figure.draw_artist(artist)
         return np.asarray(canvas.buffer_rgba())[..., :3].copy()
-
-
-def _rest_state(params: EnvParams) -> EnvState:
-    """Enough of a state for the first layout: the standby plant at the cycle's first pose."""
-    return EnvState(plant=params.standby, operator=None, operator_spool=None, step=0,
-                    ledger=None, payload=None, temperature=None)  # fmt: skip

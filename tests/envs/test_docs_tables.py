@@ -17,11 +17,10 @@ from excavator_env.envs.core import (
     OBS_SIZE,
     OBSERVATION_TABLE,
     RANDOMISATION_LIMITS,
-    Excavator,
     StepInfo,
     episode_machine,
 )  # fmt: skip
-from excavator_env.envs.gym_env import ACTION_NAMES, LEDGER_INFO_KEYS
+from excavator_env.envs.gym_env import ACTION_NAMES, LEDGER_INFO_KEYS, ExcavatorEnv
 from excavator_env.params import MACHINES, get_machine
 
 DOCS = Path(__file__).parents[2] / "docs" / "environments.md"
@@ -54,16 +53,15 @@ def test_the_observation_table_is_the_code_s():
 def test_each_observation_is_the_quantity_its_row_names():
     """After some steps the observation's entries equal, row by row, the quantity the table
     names under its scaling."""
-    core = Excavator.make("jcb_micro", "open_centre", "jcmas_digging", "pump_valves")
-    params = core.default_params
     import jax
 
-    obs, state = core.reset(jax.random.PRNGKey(0), params)
+    env = ExcavatorEnv(action_mode="pump_valves")
+    env.reset(seed=0)
     for _ in range(30):
-        obs, state, *_ = core.step(None, state, np.array([0.5, 0.6, -0.4, 0.3], np.float32),
-                                   params)  # fmt: skip
+        obs, *_ = env.step(np.array([0.5, 0.6, -0.4, 0.3], np.float32))
+    params, state = env.params, env.state
     machine = episode_machine(params, state)
-    out = jax.device_get(core.circuit.outputs(machine, state.plant))
+    out = jax.device_get(env.core.circuit.outputs(machine, state.plant))
     stroke = np.asarray(machine.linkage.cylinder_stroke)
     p_t, scale = float(machine.fluid.p_tank), float(params.pressure_scale)
     ref = np.asarray(params.x_ref)
@@ -156,3 +154,24 @@ def test_the_sb3_cost_table_is_the_benchmark_s():
         assert int(row[2].replace(",", "")) == result["batch"]
         assert row[3] == ("on" if result.get("step_infos") else "off")
         assert row[4] == f"{result['env_steps_per_s']:,.0f}"
+
+
+def _leading_number(cell: str) -> tuple[float, float]:
+    """The cell's first number and half a unit of its last printed digit."""
+    text = re.match(r"[\d,.]+", cell).group(0).replace(",", "")
+    decimals = len(text.split(".")[1]) if "." in text else 0
+    return float(text), 0.5 * 10.0**-decimals
+
+
+def test_the_throughput_table_quotes_the_benchmark_json():
+    """Run C of the throughput table is ``benchmarks/throughput.json``, to its printed digits
+    (the single env's cell in microseconds a step)."""
+    record = json.loads((DOCS.parents[1] / "benchmarks" / "throughput.json").read_text())
+    results = {(r["path"], r["batch"]): r for r in record["results"]}
+    rows = _table("## Throughput", "path")
+    assert len(rows) == len(results)
+    for row in rows:
+        result = results[(row[0].strip("`"), int(row[2].replace(",", "")))]
+        number, half_digit = _leading_number(row[4])
+        value = result.get("median_step_us", result["env_steps_per_s"])
+        assert abs(number - value) <= half_digit, row

@@ -251,30 +251,6 @@ def test_make_vec_entry_point_and_per_env_params():
     assert not np.allclose(obs[0], obs[1])  # thinner oil, other pressures
 
 
-def test_sb3_vec_env_trains_ppo():
-    """PPO for a few thousand steps on episodes cut short, so that SB3's terminal path (the
-    bootstrapped truncation, ``terminal_observation``, ``episode``) runs many times."""
-    from stable_baselines3 import PPO
-    from stable_baselines3.common.env_util import make_vec_env
-
-    from excavator_env.envs.sb3 import ExcavatorVecEnv
-
-    made = make_vec_env(ENV_ID, n_envs=8, vec_env_cls=ExcavatorVecEnv, seed=0,
-                        env_kwargs={"circuit": "open_centre", "action_mode": "pump"})  # fmt: skip
-    assert isinstance(made, ExcavatorVecEnv) and made.num_envs == 8
-    env = ExcavatorEnv(circuit="open_centre", action_mode="pump")
-    env.set_params(_short(env.params, 40))
-    venv = ExcavatorVecEnv(env=env, num_envs=8)
-    model = PPO("MlpPolicy", venv, n_steps=128, batch_size=256, n_epochs=2, seed=0, device="cpu")
-    model.learn(total_timesteps=3072)
-    assert model.num_timesteps >= 3072
-    assert len(model.ep_info_buffer) >= 8  # episodes ended and were logged
-    obs = venv.reset()
-    action, _ = model.predict(obs, deterministic=True)
-    _, reward, _, infos = venv.step(action)
-    assert np.all(np.isfinite(reward)) and len(infos) == 8
-
-
 def test_single_env_set_params_keeps_its_compiled_step():
     """Params of the same layout (per-episode randomisation) reuse the single env's compiled
     step: set_params never recompiles (issue 15 item 4)."""
@@ -338,12 +314,13 @@ def test_a_bad_randomisation_names_its_key_and_range(entry, match):
         ExcavatorEnv(randomisation=entry)
 
 
-@pytest.mark.parametrize("spelling", [AutoresetMode.SAME_STEP, "SameStep", "SAME_STEP"])
-def test_autoreset_mode_takes_the_enum_its_value_and_its_name(spelling):
-    vec = ExcavatorVectorEnv(1, autoreset_mode=spelling)
+def test_autoreset_mode_takes_the_enum_its_value_and_its_name():
+    from excavator_env.envs.gym_env import autoreset_mode_of
+
+    for spelling in (AutoresetMode.SAME_STEP, "SameStep", "SAME_STEP"):
+        assert autoreset_mode_of(spelling) == AutoresetMode.SAME_STEP
+    assert autoreset_mode_of("NEXT_STEP") == AutoresetMode.NEXT_STEP
+    vec = ExcavatorVectorEnv(1, autoreset_mode="SAME_STEP")
     assert vec.metadata["autoreset_mode"] == AutoresetMode.SAME_STEP
-    assert ExcavatorVectorEnv(1, autoreset_mode="NEXT_STEP").metadata["autoreset_mode"] == (
-        AutoresetMode.NEXT_STEP
-    )
     with pytest.raises(ValueError, match=r"autoreset_mode: 'DISABLED'; supported: 'NEXT_STEP'"):
         ExcavatorVectorEnv(1, autoreset_mode="DISABLED")

@@ -16,9 +16,6 @@ from excavator_env.envs.gym_env import LEDGER_INFO_KEYS, ExcavatorEnv
 
 SHORT = 20  # [control steps] episodes cut to this, so that they end within a test
 N_ENVS = 2
-# [-] of the episode's input: the batched step and the single env's round differently in
-# float32 (tests/envs/test_envs.py's FLOAT32_ATOL, here on a 20-step sum of energies)
-LEDGER_RTOL = 1e-5
 # [-] an episode's energies summed step by step in float64 against the env's float32 running sum
 STEP_SUM_RTOL = 1e-5
 
@@ -30,24 +27,21 @@ def _short_env(**kwargs) -> ExcavatorEnv:
     return env
 
 
-def _single_episode_ledger(env: ExcavatorEnv, seed: int) -> dict[str, float]:
-    env.reset(seed=seed)
-    while True:
-        _, _, terminated, truncated, info = env.step(np.zeros(3, np.float32))
-        if terminated or truncated:
-            return {name: info[name] for name in LEDGER_INFO_KEYS.values()}
-
-
-def test_vec_monitor_records_each_episode_ledger():
-    """``VecMonitor(info_keywords=...)`` takes the ledger of every ended episode, equal to the
-    env's own; with ``step_infos`` the steps' ledgers sum to it and their reward terms to the
-    reward."""
-    from stable_baselines3.common.vec_env import VecMonitor
-
+@pytest.fixture(scope="module")
+def short_vec():
+    """Two envs on episodes of SHORT steps with step infos: one compiled batch for the tests."""
     from excavator_env.envs.sb3 import ExcavatorVecEnv
 
-    vec = ExcavatorVecEnv(env=_short_env(), num_envs=N_ENVS, step_infos=True)
-    monitored = VecMonitor(vec, info_keywords=("ledger/input",))
+    return ExcavatorVecEnv(env=_short_env(), num_envs=N_ENVS, step_infos=True)
+
+
+def test_vec_monitor_records_each_episode_ledger(short_vec):
+    """``VecMonitor(info_keywords=...)`` takes the ledger of every ended episode; with
+    ``step_infos`` the steps' ledgers sum to it and their reward terms to the reward;
+    ``evaluate_policy`` on it gives no missing-Monitor warning."""
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    monitored = VecMonitor(short_vec, info_keywords=("ledger/input",))
     monitored.seed(3)
     monitored.reset()
     summed = np.zeros(N_ENVS)
@@ -59,14 +53,25 @@ def test_vec_monitor_records_each_episode_ledger():
             assert sum(info["reward_terms"].values()) == pytest.approx(reward[i], rel=1e-5)
         episodes += [info for info in infos if "episode" in info]
     assert done.all() and len(episodes) == N_ENVS
-    single = _short_env()
     for i, info in enumerate(episodes):
-        expected = _single_episode_ledger(single, seed=3 + i)
-        scale = expected["ledger/input"]
-        assert info["episode"]["ledger/input"] == pytest.approx(scale, rel=LEDGER_RTOL)
-        for name in LEDGER_INFO_KEYS.values():
-            assert abs(info[name] - expected[name]) <= LEDGER_RTOL * scale, name
+        assert info["episode"]["ledger/input"] == info["ledger/input"] > 0.0
+        assert set(LEDGER_INFO_KEYS.values()) <= set(info)
+        # the episode's ledger is its steps' (batched == single is tests/envs/test_envs.py's)
         assert summed[i] == pytest.approx(info["ledger/input"], rel=STEP_SUM_RTOL)
+    from stable_baselines3.common.evaluation import evaluate_policy
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        _, lengths = evaluate_policy(_Zero(), monitored, N_ENVS, return_episode_rewards=True)
+    assert lengths == [SHORT] * N_ENVS
+    assert not [w for w in caught if "Monitor" in str(w.message)]
+
+
+class _Zero:
+    """A policy of zero actions with SB3's ``predict``."""
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        return np.zeros((len(obs), 3), np.float32), None
 
 
 @pytest.mark.parametrize("batched", [True, False], ids=["ExcavatorVecEnv", "DummyVecEnv"])
@@ -98,13 +103,9 @@ def test_make_vec_env_writes_the_monitor_csv_and_answers_as_dummy_vec_env(tmp_pa
         with pytest.raises(ValueError, match="every env"):
             vec.env_method("set_params", base, indices=[0])
 
-    class Zero:
-        def predict(self, obs, state=None, episode_start=None, deterministic=True):
-            return np.zeros((len(obs), 3), np.float32), None
-
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        _, lengths = evaluate_policy(Zero(), vec, N_ENVS, return_episode_rewards=True)
+        _, lengths = evaluate_policy(_Zero(), vec, N_ENVS, return_episode_rewards=True)
     assert not [w for w in caught if "Monitor" in str(w.message)]
     assert lengths == [SHORT] * N_ENVS
     rows = []
@@ -116,18 +117,25 @@ def test_make_vec_env_writes_the_monitor_csv_and_answers_as_dummy_vec_env(tmp_pa
         assert int(row["l"]) == SHORT and float(row["ledger/input"]) > float(row["ledger/pav"]) > 0
 
 
-def test_ledger_callback_logs_each_category(tmp_path):
-    """PPO with :class:`LedgerCallback` writes ``ledger/<key>`` for every ledger key to SB3's
-    logger (its CSV here; TensorBoard takes the same records)."""
+def test_ppo_trains_and_ledger_callback_logs_each_category(tmp_path, short_vec):
+    """PPO through the VecEnv on episodes cut short, so that SB3's terminal path (the
+    bootstrapped truncation, ``terminal_observation``, ``episode``) runs; with
+    :class:`LedgerCallback` it writes ``ledger/<key>`` for every ledger key to SB3's logger (its
+    CSV here; TensorBoard takes the same records)."""
     from stable_baselines3 import PPO
     from stable_baselines3.common.logger import configure
 
-    from excavator_env.envs.sb3 import ExcavatorVecEnv, LedgerCallback
+    from excavator_env.envs.sb3 import LedgerCallback
 
-    vec = ExcavatorVecEnv(env=_short_env(circuit="open_centre", action_mode="pump"), num_envs=4)
-    model = PPO("MlpPolicy", vec, n_steps=SHORT, batch_size=40, n_epochs=1, seed=0, device="cpu")
+    model = PPO("MlpPolicy", short_vec, n_steps=SHORT, batch_size=N_ENVS * SHORT, n_epochs=1,
+                seed=0, device="cpu")  # fmt: skip
     model.set_logger(configure(str(tmp_path), ["csv"]))
-    model.learn(total_timesteps=2 * 4 * SHORT, callback=LedgerCallback())
+    model.learn(total_timesteps=3 * N_ENVS * SHORT, callback=LedgerCallback())
+    assert model.num_timesteps >= 3 * N_ENVS * SHORT
+    assert len(model.ep_info_buffer) >= 2 * N_ENVS  # episodes ended and were logged
+    action, _ = model.predict(short_vec.reset(), deterministic=True)
+    _, reward, _, infos = short_vec.step(action)
+    assert np.all(np.isfinite(reward)) and len(infos) == N_ENVS
     with open(tmp_path / "progress.csv") as fh:
         rows = list(csv.DictReader(fh))
     assert rows
