@@ -7,7 +7,7 @@
 
 Every other argument is rl-zoo3's (``--env-kwargs``, ``--vec-env`` is overridden); its CLI
 alone offers only ``DummyVecEnv`` and ``SubprocVecEnv`` over single envs, slower here
-(docs/learning.md). Needs the ``zoo`` extra: ``pip install -e ".[zoo]"``.
+(docs/environments.md). Needs the ``zoo`` extra: ``pip install -e ".[zoo]"``.
 """
 
 from __future__ import annotations

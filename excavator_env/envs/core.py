@@ -79,9 +79,12 @@ OBSERVATION_TABLE = (
     ("cycle phase", "-", "step / cycle steps"),
 )  # fmt: skip
 OBS_SIZE = len(OBSERVATION_TABLE)
-OBS_PUMP_PRESSURE, OBS_LS_PRESSURE = 12, 13  # gauge, over EnvParams.pressure_scale
-OBS_OPERATOR_SPOOL = slice(OBS_SIZE - 4, OBS_SIZE - 1)  # the operator's spool commands
-OBS_CYCLE_PHASE = OBS_SIZE - 1  # step / cycle steps
+_OBS_INDEX = {quantity: i for i, (quantity, _, _) in enumerate(OBSERVATION_TABLE)}
+OBS_PUMP_PRESSURE = _OBS_INDEX["pump delivery pressure"]  # gauge, over EnvParams.pressure_scale
+OBS_LS_PRESSURE = _OBS_INDEX["LS pressure"]
+_SPOOL_START = _OBS_INDEX[f"{JOINTS[0]} operator spool command"]
+OBS_OPERATOR_SPOOL = slice(_SPOOL_START, _SPOOL_START + len(JOINTS))  # the operator's commands
+OBS_CYCLE_PHASE = _OBS_INDEX["cycle phase"]  # step / cycle steps
 OBS_BOUND = 10.0  # [-] observations are clipped to +-this: finite bounds, far past physical values
 
 

@@ -2,7 +2,7 @@
 
 The figure is built once per env and params (:class:`FrameRenderer`); a frame moves the front's
 line and the pressure bars and redraws the canvas, a few milliseconds where building a figure
-per frame took half a second (issue 16; ``benchmarks/render_speed.py``).
+per frame took half a second (issue 16; ``render_ms`` of ``benchmarks/sb3_paths.py``).
 """
 
 from __future__ import annotations
@@ -62,10 +62,9 @@ class FrameRenderer:
                                     transform=ax.transAxes, clip_on=False)  # fmt: skip
         self._steps = int(params.cycle_steps)
         ax.legend(fontsize=7, loc="upper right")
-        top = float(np.max(np.asarray(params.machine.relief.p_crack)) - params.machine.fluid.p_tank)
         self._bars = bars.barh(PRESSURE_LABELS, np.zeros(6),
                                color=["tab:blue"] * 3 + ["tab:green"] * 3)  # fmt: skip
-        bars.set_xlim(0.0, 1.1 * top / 1e6)
+        bars.set_xlim(0.0, 1.1 * float(params.pressure_scale) / 1e6)  # the highest relief
         bars.set_xlabel("MPa", fontsize=8)
         bars.tick_params(labelsize=7)
         self.figure.tight_layout()

@@ -8,6 +8,11 @@ from excavator_env.envs.core import with_references
 from excavator_env.envs.gym_env import ExcavatorEnv
 
 SHORT = 25  # [control steps] episodes cut to this (one compiled step for both tests)
+# [-] share of pixels a moved front and its pressure bars change: they cover a few percent of
+# the frame; a frame that ignores the state changes none
+MOVED_PIXEL_SHARE = 1e-3
+# [B] a video with frames in it: an mp4 container without any is a few hundred bytes
+MIN_VIDEO_BYTES = 1000
 
 
 def _short_env() -> ExcavatorEnv:
@@ -26,7 +31,7 @@ def test_frames_follow_the_front():
     np.testing.assert_array_equal(env.render(), first)
     for _ in range(SHORT - 1):
         env.step(np.ones(3, np.float32))
-    assert np.mean(env.render() != first) > 1e-3  # the front and the bars moved
+    assert np.mean(env.render() != first) > MOVED_PIXEL_SHARE  # the front and the bars moved
 
 
 def test_record_video_writes_an_episode(tmp_path):
@@ -39,4 +44,4 @@ def test_record_video_writes_an_episode(tmp_path):
         _, _, _, truncated, _ = recorder.step(np.zeros(3, np.float32))
     recorder.close()
     videos = list((tmp_path / "videos").glob("*.mp4"))
-    assert len(videos) == 1 and videos[0].stat().st_size > 1000
+    assert len(videos) == 1 and videos[0].stat().st_size > MIN_VIDEO_BYTES

@@ -18,6 +18,8 @@ SHORT = 20  # [control steps] episodes cut to this, so that they end within a te
 N_ENVS = 2
 # [-] an episode's energies summed step by step in float64 against the env's float32 running sum
 STEP_SUM_RTOL = 1e-5
+# [-] a step's float32 reward terms summed in Python against the reward the step summed
+REWARD_SUM_RTOL = 1e-5
 
 
 def _short_env(**kwargs) -> ExcavatorEnv:
@@ -50,7 +52,8 @@ def test_vec_monitor_records_each_episode_ledger(short_vec):
         _, reward, done, infos = monitored.step(np.zeros((N_ENVS, 3), np.float32))
         for i, info in enumerate(infos):
             summed[i] += info["ledger_step"]["input"]
-            assert sum(info["reward_terms"].values()) == pytest.approx(reward[i], rel=1e-5)
+            terms = sum(info["reward_terms"].values())
+            assert terms == pytest.approx(reward[i], rel=REWARD_SUM_RTOL)
         episodes += [info for info in infos if "episode" in info]
     assert done.all() and len(episodes) == N_ENVS
     for i, info in enumerate(episodes):
