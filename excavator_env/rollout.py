@@ -79,9 +79,11 @@ def _rollout(
     ``init``/``update`` module, e.g. :mod:`controllers.pump_margin`) sets the displacement
     command from measured pressures and this interval's spool commands where the circuit takes
     one. The cycle starts from the standby equilibrium: ``settle_intervals`` intervals first run
-    with the spools centred and the law in the loop, outside the ledger and the records, the
-    front held at rest at ``theta0`` (its spools closed, it holds still). They share the cycle's
-    compiled loop body.
+    with the spools centred, the drive at its nominal speed and the law in the loop, outside the
+    ledger and the records, the front held at rest at ``theta0`` (its spools closed, it holds
+    still). They share the cycle's compiled loop body. Every strategy, and the env's episodes
+    (:func:`excavator_env.envs.core.standby_state`), start from that one standby: a speed
+    strategy's ``speed`` takes over at the cycle's first interval, as a policy's would.
     """
     state0 = circuit.initial_state(machine, theta0)
     refs = jax.tree.map(
@@ -95,13 +97,14 @@ def _rollout(
         measured = circuit.outputs(machine, plant)
         spool, op_next = source.update(op_state, measured["x"], ref)
         spool = jnp.where(standby, 0.0, spool)
+        drive_speed = jnp.where(standby, machine.drive.speed_nominal, speed)
         if pump_law is None:
-            command = circuit.Command(spool=spool, speed=speed)
+            command = circuit.Command(spool=spool, speed=drive_speed)
         else:
             displacement, pump_state = pump_law.update(
                 pump_params, pump_state, measured["p_pump"], measured["p_ls"], spool, control_dt
             )
-            command = circuit.Command(spool=spool, speed=speed, displacement=displacement)
+            command = circuit.Command(spool=spool, speed=drive_speed, displacement=displacement)
         moved, energies = advance(plant, command)
         plant = _select(standby, with_front(moved, state0), moved)
         op_state = _select(standby, op_state, op_next)
@@ -119,15 +122,16 @@ def settle(
     circuit: ModuleType,
     machine: MachineParams,
     theta0: Array,
-    speed: Array,
     control_dt: float,
     n_sub: int,
     pump_law: ModuleType | None = None,
     pump_params: object = None,
     intervals: int = SETTLE_INTERVALS,
 ) -> object:
-    """The plant at its standby equilibrium at rest at joint angles ``theta0`` [rad] (3,), as
-    every cycle starts: :func:`_rollout` with no cycle after its ``intervals`` of settling."""
+    """The plant at its standby equilibrium at rest at joint angles ``theta0`` [rad] (3,), the
+    drive at its nominal speed, as every cycle starts: :func:`_rollout` with no cycle after its
+    ``intervals`` of settling."""
+    speed = jnp.asarray(machine.drive.speed_nominal)
     final, _, _ = _rollout(
         circuit, machine, _playback_source(), jnp.zeros((0, 3)), theta0, speed, control_dt,
         _substeps(circuit, machine, control_dt, n_sub), pump_law, pump_params, intervals,

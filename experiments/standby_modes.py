@@ -50,7 +50,7 @@ def standby_state(circuit_name: str, machine_name: str):
     eh = circuit_name == "electro_hydraulic"
     pump_law = pump_margin if eh else None
     pump_params = pump_margin.default_params(machine, machine_name) if eh else None
-    state = settle(circuit, machine, theta0, speed, CONTROL_DT, N_SUBSTEPS, pump_law, pump_params)
+    state = settle(circuit, machine, theta0, CONTROL_DT, N_SUBSTEPS, pump_law, pump_params)
     command = circuit.Command(spool=jnp.zeros(3), speed=speed)
     if circuit_name != "open_centre":
         # the EH law holds its standby set point; the LS pump ignores the field

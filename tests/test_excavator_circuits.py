@@ -152,9 +152,8 @@ def test_each_cycle_starts_from_standby(runs, machine_name, circuit_name):
     if circuit_name == "open_centre":
         theta0 = jnp.asarray(inverse_kinematics(machine.linkage, cycle.waypoints[0]))
         standby = settle(
-            circuit, machine, theta0, jnp.asarray(machine.drive.speed_nominal), CONTROL_DT,
-            DEFAULT_SUBSTEPS, intervals=4 * SETTLE_INTERVALS,
-        )  # fmt: skip
+            circuit, machine, theta0, CONTROL_DT, DEFAULT_SUBSTEPS, intervals=4 * SETTLE_INTERVALS
+        )
         p_standby = float(circuit.outputs(machine, standby)["p_pump"])
         assert abs(p_pump[0] - p_standby) <= band, (p_pump[0], p_standby)
         return

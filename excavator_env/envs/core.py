@@ -482,9 +482,8 @@ def _standby(
     pump_law = pump_margin if eh else None
     pump_params = pump_margin.default_params(machine, machine_name) if eh else None
     return settle(
-        get_circuit(circuit_name), machine, theta0, jnp.asarray(machine.drive.speed_nominal),
-        control_dt, n_sub, pump_law, pump_params,
-    )  # fmt: skip
+        get_circuit(circuit_name), machine, theta0, control_dt, n_sub, pump_law, pump_params
+    )
 
 
 def reset(env: Excavator, key: Array, params: EnvParams) -> tuple[Array, EnvState]:
@@ -494,7 +493,11 @@ def reset(env: Excavator, key: Array, params: EnvParams) -> tuple[Array, EnvStat
     start = jax.random.randint(k_offset, (), 0, rnd.start_offset + 1)
     stroke = machine.linkage.cylinder_stroke
     noise = rnd.start_noise * stroke * jax.random.normal(k_noise, (3,))
-    x0 = jnp.clip(_reference(params, start)[0] + noise, 0.0, stroke)
+    # the reference's pose at the start of step ``start``: the cycle's first pose, as the
+    # benchmark's rollout starts, or where the reference stood at the end of the step before
+    first_pose = linkage.strokes(machine.linkage, params.theta_guess)
+    start_pose = jnp.where(start == 0, first_pose, _reference(params, start - 1)[0])
+    x0 = jnp.clip(start_pose + noise, 0.0, stroke)
     payload = rnd.payload_max * jax.random.uniform(k_payload)
     temperature = machine.fluid.temperature + rnd.temperature_range * jax.random.uniform(
         k_temp, minval=-1.0, maxval=1.0
@@ -511,14 +514,14 @@ def reset(env: Excavator, key: Array, params: EnvParams) -> tuple[Array, EnvStat
     plant = jax.tree.map(lambda x: jnp.asarray(x, jnp.result_type(x)),
                          with_front(params.standby,
                                     env.circuit.initial_state(machine_now, theta0)))  # fmt: skip
-    spool, op_state = _operator_suggestion(env, params, blank.operator, x0, blank.step)
+    out = env.circuit.outputs(machine_now, plant)
+    spool, op_state = _operator_suggestion(env, params, blank.operator, out["x"], blank.step)
     state = eqx.tree_at(
         lambda s: (s.plant, s.operator, s.operator_spool),
         blank,
         (plant, op_state, spool),
         is_leaf=lambda x: x is None,
     )
-    out = env.circuit.outputs(machine_now, plant)
     return _observation(params, machine_now, state, out), state
 
 

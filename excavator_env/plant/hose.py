@@ -15,9 +15,12 @@ from excavator_env.params.types import FluidParams, HoseParams
 from excavator_env.plant.fluid import density, viscosity
 
 _RE_FLOOR = 1e-3  # [-] keeps log(Re) finite at zero flow; lambda*Re is exactly 64 there anyway
-# a monotone residual of slope >= 1 whose curvature is the hose's: from the piston-flow guess,
-# three Newton steps leave the port pressure within float32 resolution (tests/plant/test_hose.py)
-_PORT_ITERATIONS = 3
+# a monotone residual of slope >= 1 whose curvature is the hose's: from the piston-flow guess (the
+# last step's flow), one Newton step leaves a balance error second order in the flow's change over
+# a step; every loss is then taken at the flow this port gives, so the ledger closes either way
+# (tests/plant/test_hose.py). Three steps reach float32 resolution and cost the whole plant 1.65 x
+# at 1,024 envs; they moved the ledger by 0.05 of DESIGN.md's convergence bound (session 18 note)
+PORT_ITERATIONS = 1
 
 
 def _lambda_times_re(re: Array, roughness: Array) -> Array:
@@ -72,15 +75,17 @@ def port_pressure(
     p_chamber: Array,
     net_flow: Callable[[Array], tuple[Array, Array]],
     guess: Array,
+    iterations: int = PORT_ITERATIONS,
 ) -> tuple[Array, Array]:
     """[Pa] valve-port pressure of a work line, and the hose's slope [Pa s/m^3] there.
 
     The line's oil is lumped with its chamber, so the hose resistance carries what the valve
     sends, ``q(p)`` (``net_flow(p) -> (q, dq/dp)``, into the line, falling with ``p``):
-    ``p = p_ch + dp(q(p))``, solved by Newton from ``guess``. Its residual's slope is at least 1.
+    ``p = p_ch + dp(q(p))``, solved by ``iterations`` Newton steps from ``guess``. Its
+    residual's slope is at least 1.
     """
     port = guess
-    for _ in range(_PORT_ITERATIONS):
+    for _ in range(iterations):
         q, q_slope = net_flow(port)
         drop, drop_slope = hose_drop_and_slope(fluid, hose, q)
         port = port - (port - p_chamber - drop) / (1.0 - drop_slope * q_slope)
