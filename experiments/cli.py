@@ -1,6 +1,7 @@
 """The ``excavator-gym`` command line."""
 
 import argparse
+import os
 import sys
 
 from pydantic import ValidationError
@@ -11,6 +12,7 @@ DEFAULT_OUT = "runs/simulate"
 DEFAULT_BENCHMARK_OUT = "runs/benchmark"
 DEFAULT_TRAIN_OUT = "runs/train"
 DEFAULT_EVALUATE_OUT = "runs/evaluate"
+DEFAULT_SWEEP_OUT = "runs/sweep"
 
 
 def _benchmark(args: argparse.Namespace) -> int:
@@ -101,6 +103,17 @@ def _evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _sweep(args: argparse.Namespace) -> int:
+    from experiments.sweeps import run_sweep
+
+    document = run_sweep(args.config, list(args.set or []), args.out, args.backend, args.address,
+                         args.workers)  # fmt: skip
+    status = [t["status"] for t in document["trials"]]
+    print(f"{len(status)} trials ({status.count('ok')} ok, {status.count('error')} failed, "
+          f"{status.count('stopped')} stopped); results in {args.out}")  # fmt: skip
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with its subcommands."""
     parser = argparse.ArgumentParser(prog="excavator-gym", description=__doc__)
@@ -135,6 +148,19 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--cycle", help="default: the checkpoint's")
     evaluate.add_argument("--out", default=DEFAULT_EVALUATE_OUT, help="run directory")
     evaluate.set_defaults(func=_evaluate)
+    sweep = sub.add_parser("sweep", help="trials over config keys and seeds, locally or on Ray")
+    sweep.add_argument("--config", required=True, help="YAML sweep config (experiments/configs/"
+                       "sweeps/)")  # fmt: skip
+    sweep.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a key")
+    sweep.add_argument("--out", default=DEFAULT_SWEEP_OUT, help="run directory; an existing one "
+                       "of the same sweep is resumed")  # fmt: skip
+    sweep.add_argument("--backend", default="local", help="local (vmapped groups, a process "
+                       "pool) or ray (Ray Tune trials)")  # fmt: skip
+    sweep.add_argument("--address", help="a running Ray cluster's address (default: start a "
+                       "local Ray instance)")  # fmt: skip
+    sweep.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1),
+                       help="local backend: processes running groups side by side")  # fmt: skip
+    sweep.set_defaults(func=_sweep)
     report = sub.add_parser("report", help="a static HTML page of a benchmark run directory")
     report.add_argument("run_dir", help="a directory written by `excavator-gym benchmark`")
     report.set_defaults(func=_report)

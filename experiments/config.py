@@ -10,7 +10,9 @@ types and impossible values are errors that name the key.
 seeds over the same integrator, operator and reward sections.
 """
 
+import dataclasses
 import math
+import typing
 from typing import Any
 
 import equinox as eqx
@@ -58,6 +60,38 @@ class OperatorSection(BaseModel):
     integral_gain: float | None = Field(None, ge=0.0)  # [1/(m s)]
 
 
+# the feedback gains of each pump law that ``controller.gain_scale`` multiplies
+GAIN_FIELDS = {"controllers.pump_margin": ("kp", "ki", "kd"),
+               "controllers.flow_matching": ("limiter_gain",)}  # fmt: skip
+
+
+def law_scalar_fields(law: Any) -> list[str]:
+    """The scalar (``float``) fields of a pump law's params, from ``default_params``' return
+    type."""
+    params_type = typing.get_type_hints(law.default_params)["return"]
+    hints = typing.get_type_hints(params_type)
+    return [f.name for f in dataclasses.fields(params_type) if hints[f.name] is float]
+
+
+class ControllerSection(BaseModel):
+    """The strategy's pump law (:class:`controllers.pump_margin.MarginPidParams` of
+    ``pump_margin_pid``, ``flow_matching``'s): its scalar parameters by field name (SI units)
+    and a factor on its feedback gains (:data:`GAIN_FIELDS`); the defaults keep the law as
+    designed."""
+
+    model_config = STRICT
+    params: dict[str, float] = Field(default_factory=dict)
+    gain_scale: float = Field(1.0, gt=0.0)  # [-]
+
+    @field_validator("params")
+    @classmethod
+    def _finite_non_negative(cls, values: dict[str, float]) -> dict[str, float]:
+        for name, value in values.items():
+            if not math.isfinite(value) or value < 0.0:
+                raise ValueError(f"controller.params.{name}: must be finite and >= 0, got {value}")
+        return values
+
+
 class RewardSection(BaseModel):
     """Reward weights per ledger key and of tracking (``excavator_env.envs.core.reward_weights``
     gives the defaults: 1 for every loss, 0 elsewhere; tracking 1)."""
@@ -85,6 +119,7 @@ class RunConfig(BaseModel):
     integrator: IntegratorSection = IntegratorSection()
     operator: OperatorSection = OperatorSection()
     reward: RewardSection = RewardSection()
+    controller: ControllerSection = ControllerSection()
     seed: int = 0
 
     @field_validator("circuit", "strategy", "cycle")
@@ -125,6 +160,33 @@ class RunConfig(BaseModel):
             raise ValueError(
                 f"strategy {self.strategy!r} runs on circuit {wanted!r}, not {self.circuit!r}"
             )
+        return self
+
+    @model_validator(mode="after")
+    def _controller_names_the_pump_law(self) -> "RunConfig":
+        """``controller`` sets fields the strategy's pump law has, and none its tuned constant
+        sets."""
+        from baselines import STRATEGIES
+
+        section, strategy = self.controller, STRATEGIES[self.strategy]
+        if section == ControllerSection():
+            return self
+        law = strategy.pump_law
+        if law is None:
+            with_law = sorted(n for n, s in STRATEGIES.items() if s.pump_law)
+            raise ValueError(f"controller: strategy {self.strategy!r} has no pump law; strategies "
+                             f"with one: {with_law}")  # fmt: skip
+        fields = law_scalar_fields(law)
+        for name in section.params:
+            if name not in fields:
+                raise ValueError(f"controller.params.{name}: not a scalar parameter of "
+                                 f"{law.__name__}; known: {fields}")  # fmt: skip
+        tuned = strategy.tuned
+        if tuned is not None and tuned.key.removeprefix("pump_law.") in section.params:
+            raise ValueError(f"controller.params.{tuned.key.removeprefix('pump_law.')}: strategy "
+                             f"{self.strategy!r} sets it from its tuned constant")  # fmt: skip
+        if section.gain_scale != 1.0 and not GAIN_FIELDS.get(law.__name__):
+            raise ValueError(f"controller.gain_scale: {law.__name__} has no feedback gains")
         return self
 
     @model_validator(mode="after")
@@ -243,11 +305,24 @@ class BenchmarkConfig(BaseModel):
         ]
 
 
-def set_dotted(tree: dict, dotted: str, value: Any) -> None:
-    """Set ``tree[a][b][c] = value`` for ``dotted = 'a.b.c'``; ``machine.params`` takes the rest."""
+def _dotted_keys(dotted: str) -> list[str]:
     keys = dotted.split(".")
     if len(keys) > 2 and keys[0] == "machine" and keys[1] == "params":
         keys = [*keys[:2], ".".join(keys[2:])]
+    return keys
+
+
+def get_dotted(tree: dict, dotted: str) -> Any:
+    """``tree[a][b][c]`` for ``dotted = 'a.b.c'``, as :func:`set_dotted` sets it."""
+    node: Any = tree
+    for key in _dotted_keys(dotted):
+        node = node[key]
+    return node
+
+
+def set_dotted(tree: dict, dotted: str, value: Any) -> None:
+    """Set ``tree[a][b][c] = value`` for ``dotted = 'a.b.c'``; ``machine.params`` takes the rest."""
+    keys = _dotted_keys(dotted)
     node = tree
     for key in keys[:-1]:
         node = node.setdefault(key, {})

@@ -18,6 +18,9 @@ Each figure comes from the command its doc names:
 - the loss tables of docs/load_sensing.md and docs/cycles.md are printed from
   ``excavator-gym simulate``'s ``result.json`` of each machine and circuit, and docs/machines.md's
   pump-loss table from the same runs' pump pressures (``timeseries.csv``);
+- ``sweep_pid_pareto_<machine>.png`` (docs/sweeps.md): ``excavator-gym sweep --config
+  experiments/configs/sweeps/pid_margin_gains.yaml`` (its ``pareto_<machine>.png``), and its
+  comparison with ``tuned_pump_margin_pid`` from ``experiments/sweep_tuned_check.py``;
 - ``jax_ppo_learning_curve.png`` (docs/learning.md): ``excavator-gym train`` on the shipped
   ``jax_ppo`` config, then ``experiments/plot_training.py`` (about 3 minutes on 2 cores; left out
   with ``--skip-training``).
@@ -59,6 +62,7 @@ SIMULATIONS = {
     ),
 }  # fmt: skip
 TRAIN_CONFIG = "experiments/configs/train/jax_ppo_pump.yaml"
+PID_SWEEP = "experiments/configs/sweeps/pid_margin_gains.yaml"
 CIRCUITS = ("open_centre", "load_sensing", "electro_hydraulic")
 # the docs' loss tables: (doc, cycle, machines), one column per machine and circuit
 TABLES = (
@@ -177,6 +181,14 @@ def main() -> None:
     for doc, cycle, machines in TABLES:
         print(f"\n{doc}:\n{loss_table(args.runs, cycle, machines)}")
     print(f"\ndocs/machines.md:\n{pump_loss_table(args.runs)}")
+
+    sweep_dir = os.path.join(args.runs, "sweep_pid")
+    _run(["sweep", "--config", PID_SWEEP, "--out", sweep_dir])
+    for machine in ("jcb_micro", "casoli_9t"):
+        shutil.copy(os.path.join(sweep_dir, f"pareto_{machine}.png"),
+                    os.path.join(args.out, f"sweep_pid_pareto_{machine}.png"))  # fmt: skip
+    print("\ndocs/sweeps.md:")
+    _script("experiments/sweep_tuned_check.py", sweep_dir)
 
     if not args.skip_training:
         train_dir = os.path.join(args.runs, "jax_ppo_pump")

@@ -37,7 +37,7 @@ from excavator_env.integrate import n_substeps
 from excavator_env.params import ACTUATORS, get_machine
 from excavator_env.params.types import BenchParams, MachineParams
 from excavator_env.rollout import simulate_bench_cycle, simulate_cycle, simulate_spool_cycle
-from experiments.config import RunConfig, apply_overrides, dump_config
+from experiments.config import GAIN_FIELDS, RunConfig, apply_overrides, dump_config
 from experiments.plots import plot_power_distribution, plot_rig, plot_strokes
 
 RESULT_SCHEMA = "excavator-gym/result/v1"
@@ -81,7 +81,15 @@ def pump_controller(config: RunConfig, machine: MachineParams) -> tuple[ModuleTy
     pump_law = STRATEGIES[config.strategy].pump_law
     if pump_law is None:
         return None, None
-    return pump_law, pump_law.default_params(machine, config.machine.name)
+    params = pump_law.default_params(machine, config.machine.name)
+    section = config.controller
+    values = dict(section.params)
+    if section.gain_scale != 1.0:
+        for name in GAIN_FIELDS[pump_law.__name__]:
+            values[name] = section.gain_scale * values.get(name, getattr(params, name))
+    for name, value in values.items():  # a Python float, as the designed law's: one program
+        params = eqx.tree_at(lambda p, n=name: getattr(p, n), params, float(value))
+    return pump_law, params
 
 
 class TrackingInputs(NamedTuple):

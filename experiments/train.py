@@ -19,6 +19,7 @@ import os
 import shutil
 import subprocess
 import time
+from collections.abc import Callable
 from typing import Any
 
 import equinox as eqx
@@ -205,23 +206,86 @@ def load_run_config(out_dir: str) -> TrainConfig:
         return TrainConfig.model_validate(yaml.safe_load(fh))
 
 
-def train(config: TrainConfig, out_dir: str, resume: bool = False) -> dict[str, Any]:
-    """Train as configured into ``out_dir``; returns the ``eval.json`` record."""
+def train(
+    config: TrainConfig,
+    out_dir: str,
+    resume: bool = False,
+    on_evaluation: Callable[[dict[str, Any]], None] | None = None,
+) -> dict[str, Any]:
+    """Train as configured into ``out_dir``; returns the ``eval.json`` record.
+    ``on_evaluation`` gets every evaluation's record as training goes (a sweep's trial reports
+    them to Ray Tune, whose schedulers may stop it there)."""
     sha = prepare(config, out_dir)
     if config.algorithm.name == "jax_ppo":
-        record = _train_jax_ppo(config, out_dir, sha, resume)
+        record = _train_jax_ppo(config, out_dir, sha, resume, on_evaluation)
     else:
         from experiments.trainers.sb3 import train_sb3
 
-        record = train_sb3(config, out_dir, sha, resume)
+        record = train_sb3(config, out_dir, sha, resume, on_evaluation)
     with open(os.path.join(out_dir, "eval.json"), "w") as fh:
         json.dump(record, fh, indent=2)
     return record
 
 
-def _train_jax_ppo(config: TrainConfig, out_dir: str, sha: str, resume: bool) -> dict[str, Any]:
+def _train_jax_ppo(
+    config: TrainConfig, out_dir: str, sha: str, resume: bool,
+    on_evaluation: Callable[[dict[str, Any]], None] | None,
+) -> dict[str, Any]:  # fmt: skip
+    return _jax_ppo_seeds([config], [out_dir], [sha], resume, [on_evaluation])[0]
+
+
+def same_but_seed(configs: list[TrainConfig]) -> bool:
+    """Whether ``configs`` are ``jax_ppo`` runs that differ in ``train.seed`` alone: what
+    :func:`train_seeds` runs as one program."""
+
+    def unseeded(c: TrainConfig) -> dict:
+        return c.model_copy(update={"train": c.train.model_copy(update={"seed": 0})}).model_dump()
+
+    first = configs[0]
+    return first.algorithm.name == "jax_ppo" and all(unseeded(c) == unseeded(first)
+                                                     for c in configs)  # fmt: skip
+
+
+def train_seeds(
+    configs: list[TrainConfig],
+    out_dirs: list[str],
+    on_evaluation: list[Callable[[dict[str, Any]], None] | None] | None = None,
+) -> list[dict[str, Any]]:
+    """``jax_ppo`` runs that differ only in ``train.seed`` as one program (the trainer's seed
+    axis): each seed writes its own run directory, as :func:`train` would alone, and trains as
+    it would alone up to XLA's batching of the same sums (tests/test_jax_ppo.py)."""
+    if not same_but_seed(configs):
+        raise ValueError("train_seeds: the configs must be jax_ppo runs differing in train.seed")
+    shas = [prepare(config, out_dir) for config, out_dir in zip(configs, out_dirs, strict=True)]
+    callbacks = on_evaluation or [None] * len(configs)
+    records = _jax_ppo_seeds(configs, out_dirs, shas, False, callbacks)
+    for out_dir, record in zip(out_dirs, records, strict=True):
+        with open(os.path.join(out_dir, "eval.json"), "w") as fh:
+            json.dump(record, fh, indent=2)
+    return records
+
+
+def _seed_state(state: Any, seed: int, n_envs: int) -> Any:
+    """Seed ``seed``'s slice of a seed-batched training state: the state it would have alone
+    (per-seed leaves keep a seed axis of 1; the envs are ``n_envs`` per seed, flat)."""
+    envs = slice(seed * n_envs, (seed + 1) * n_envs)
+    one = slice(seed, seed + 1)
+    return state._replace(
+        agent=jax.tree.map(lambda x: x[one], state.agent),
+        opt_state=jax.tree.map(lambda x: x[one], state.opt_state),
+        stats=jax.tree.map(lambda x: x[one], state.stats),
+        env=jax.tree.map(lambda x: x[envs], state.env), obs=state.obs[envs],
+        episode_return=state.episode_return[envs], key=state.key[one],
+    )  # fmt: skip
+
+
+def _jax_ppo_seeds(
+    configs: list[TrainConfig], out_dirs: list[str], shas: list[str], resume: bool,
+    callbacks: list[Callable[[dict[str, Any]], None] | None],
+) -> list[dict[str, Any]]:  # fmt: skip
     from experiments.trainers.jax_ppo import PPOSettings, make_trainer, policy_params
 
+    config, n_seeds = configs[0], len(configs)
     core, training, evaluation = env_and_params(config)
     hp = config.algorithm.model_dump(exclude={"name", "imitate"})
     settings = PPOSettings(num_envs=config.train.num_envs, **{**hp, "hidden": tuple(hp["hidden"])})
@@ -229,51 +293,74 @@ def _train_jax_ppo(config: TrainConfig, out_dir: str, sha: str, resume: bool) ->
     needed = math.ceil(config.train.total_steps / per_iteration)  # whole iterations, rounded up
     iterations = max(1, min(round(config.train.eval_every / per_iteration), needed))
     batched, axes = batch_params(config, core, training)
-    trainer = make_trainer(core, batched, settings, 1, iterations, axes)
-    state = trainer.init(jnp.asarray([config.train.seed], jnp.uint32))
+    if axes is not None and n_seeds > 1:  # every seed's envs follow the same motions
+        batched = jax.tree.map(lambda ax, x: x if ax is None else jnp.concatenate([x] * n_seeds),
+                               axes, batched, is_leaf=lambda ax: ax is None)  # fmt: skip
+    trainer = make_trainer(core, batched, settings, n_seeds, iterations, axes)
+    state = trainer.init(jnp.asarray([c.train.seed for c in configs], jnp.uint32))
     done = 0  # iterations
-    if resume:
-        state = eqx.tree_deserialise_leaves(os.path.join(out_dir, TRAIN_STATE), state)
-        with open(os.path.join(out_dir, PROGRESS)) as fh:
+    if resume:  # a single run (train --resume)
+        state = eqx.tree_deserialise_leaves(os.path.join(out_dirs[0], TRAIN_STATE), state)
+        with open(os.path.join(out_dirs[0], PROGRESS)) as fh:
             done = json.load(fh)["iterations"]
-    board = TensorBoard(os.path.join(out_dir, "tb"))
+    boards = [TensorBoard(os.path.join(out_dir, "tb")) for out_dir in out_dirs]
     imitate = config.algorithm.imitate
     if imitate is not None and not resume:
         from experiments.trainers.imitation import warm_start
 
-        state, losses = warm_start(core, training, settings, state, imitate.teacher,
-                                   imitate.num_envs, imitate.n_steps, imitate.epochs)  # fmt: skip
-        board.scalars({f"imitate/{k}": v for k, v in losses.items()}, 0)
+        fitted = []
+        for seed, board in enumerate(boards):  # each seed's warm start as it would be alone
+            alone = _seed_state(state, seed, settings.num_envs)
+            one, losses = warm_start(core, training, settings, alone, imitate.teacher,
+                                     imitate.num_envs, imitate.n_steps, imitate.epochs)  # fmt: skip
+            fitted.append(one)
+            board.scalars({f"imitate/{k}": v for k, v in losses.items()}, 0)
+
+        def stacked(field: str) -> Any:
+            return jax.tree.map(
+                lambda *xs: jnp.concatenate(xs), *(getattr(f, field) for f in fitted)
+            )
+
+        state = state._replace(agent=stacked("agent"), opt_state=stacked("opt_state"),
+                               stats=stacked("stats"))  # fmt: skip
     # whole periods: the last may run past total_steps by less than one period
     periods = math.ceil(max(needed - done, 0) / iterations)
-    bar = tqdm(total=(done + periods * iterations) * per_iteration, initial=done * per_iteration,
-               unit="step", unit_scale=True, desc="jax_ppo")  # fmt: skip
-    record = None
+    bar = tqdm(total=(done + periods * iterations) * per_iteration * n_seeds,
+               initial=done * per_iteration * n_seeds, unit="step", unit_scale=True,
+               desc="jax_ppo")  # fmt: skip
+    records: list[dict[str, Any] | None] = [None] * n_seeds
     for _ in range(periods):
         state, metrics = trainer.period(state)
         metrics = jax.device_get(metrics)
-        for i in range(iterations):
-            step = (done + i + 1) * per_iteration
-            values = {f"train/{k}": float(np.asarray(v)[i, 0]) for k, v in metrics.items()
-                      if k != "episodes"}  # fmt: skip
-            if metrics["episodes"][i, 0] == 0:
-                del values["train/episode_return"]  # no episode ended in this iteration
-            board.scalars(values, step)
         done += iterations
         steps = done * per_iteration
-        agent = jax.tree.map(lambda x: x[0], state.agent)
-        stats = jax.tree.map(lambda x: x[0], state.stats)
-        record = save_and_evaluate(config, out_dir, (core, evaluation), sha,
-                                   policy_params(settings, agent, stats), steps)  # fmt: skip
-        eqx.tree_serialise_leaves(os.path.join(out_dir, TRAIN_STATE), state)
-        with open(os.path.join(out_dir, PROGRESS), "w") as fh:
-            json.dump({"iterations": done, "steps": steps}, fh)
-        kept = keep_if_best(out_dir, record)
-        board.scalars({**evaluation_scalars(record), "eval/kept_as_best": float(kept)}, steps)
-        bar.update(iterations * per_iteration)
+        for seed, (cfg, out_dir, board) in enumerate(zip(configs, out_dirs, boards, strict=True)):
+            for i in range(iterations):
+                values = {f"train/{k}": float(np.asarray(v)[i, seed]) for k, v in metrics.items()
+                          if k != "episodes"}  # fmt: skip
+                if metrics["episodes"][i, seed] == 0:
+                    del values["train/episode_return"]  # no episode ended in this iteration
+                board.scalars(values, (done - iterations + i + 1) * per_iteration)
+            alone = _seed_state(state, seed, settings.num_envs)
+            agent = jax.tree.map(lambda x: x[0], alone.agent)
+            stats = jax.tree.map(lambda x: x[0], alone.stats)
+            record = save_and_evaluate(cfg, out_dir, (core, evaluation), shas[seed],
+                                       policy_params(settings, agent, stats), steps)  # fmt: skip
+            eqx.tree_serialise_leaves(os.path.join(out_dir, TRAIN_STATE), alone)
+            with open(os.path.join(out_dir, PROGRESS), "w") as fh:
+                json.dump({"iterations": done, "steps": steps}, fh)
+            kept = keep_if_best(out_dir, record)
+            board.scalars({**evaluation_scalars(record), "eval/kept_as_best": float(kept)}, steps)
+            if callbacks[seed] is not None:
+                callbacks[seed](record)
+            records[seed] = record
+        bar.update(iterations * per_iteration * n_seeds)
     bar.close()
-    board.close()
-    if record is None:  # resumed a finished run: evaluate what it saved
-        record = evaluate_checkpoint(config, os.path.join(out_dir, CHECKPOINT_DIR), core,
-                                     evaluation, sha)  # fmt: skip
-    return record
+    for board in boards:
+        board.close()
+    for seed, record in enumerate(records):
+        if record is None:  # resumed a finished run: evaluate what it saved
+            directory = os.path.join(out_dirs[seed], CHECKPOINT_DIR)
+            records[seed] = evaluate_checkpoint(configs[seed], directory, core, evaluation,
+                                                shas[seed])  # fmt: skip
+    return records

@@ -28,6 +28,11 @@ LEDGER_CLOSURE = 0.005  # DESIGN.md section 4: |residual| < 0.5 % of input
         (["machine.params.pav.margin=[1, 2]"], "pav.margin"),
         (["strategy=classic_load_sensing", "circuit=open_centre"], "strategy"),
         (["machine.params.lines.work_lines_a.diameter=[0, 0.006, 0.006]"], "diameter"),
+        (["controller.gain_scale=2"], "controller"),  # the fixed pump has no pump law
+        (["strategy=pump_margin_pid", "controller.params.marg=1e6"], "controller.params.marg"),
+        (["strategy=pump_margin_pid", "controller.params.margin=-1"], "controller.params.margin"),
+        (["strategy=pump_margin_pid", "controller.gain_scale=0"], "gain_scale"),
+        (["strategy=tuned_pump_margin_pid", "controller.params.margin=1e6"], "tuned constant"),
     ],
 )
 def test_bad_input_names_the_field(capsys, overrides, field):
@@ -46,6 +51,20 @@ def test_substeps_checked_with_relative_tolerance():
 def test_set_applies_a_dotted_override():
     config = load_config(None, ["cycle=jcmas_levelling"])
     assert config.cycle == "jcmas_levelling"
+
+
+def test_the_controller_section_sets_the_pump_laws_fields_and_scales_its_gains():
+    from experiments.simulate import build_machine, pump_controller
+
+    designed = load_config(None, ["strategy=pump_margin_pid"])
+    sets = ["strategy=pump_margin_pid", "controller.params.margin=1.2e+6",
+            "controller.params.kd=1e-9", "controller.gain_scale=2"]  # fmt: skip
+    changed = load_config(None, sets)
+    _, base = pump_controller(designed, build_machine(designed))
+    _, law = pump_controller(changed, build_machine(changed))
+    assert law.margin == 1.2e6 and base.margin != law.margin
+    assert law.kp == 2 * base.kp and law.ki == 2 * base.ki and law.kd == 2e-9
+    assert law.derivative_time == base.derivative_time
 
 
 def test_simulate_writes_the_fixed_formats(tmp_path, capsys):

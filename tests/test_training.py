@@ -65,6 +65,32 @@ def test_jax_ppo_writes_every_file_and_reruns_bit_identically(jax_runs):
     assert records[0]["tracking"]["rms_share_of_stroke"] < 0.03 and not records[0]["terminated"]
 
 
+# [-] of input: seed 0 of a seed-batched program and seed 0 alone differ in how XLA batches the
+# same sums (tests/test_jax_ppo.py), which moves the evaluated episode's energies by about this
+SEED_SWEEP_RTOL = 1e-3
+
+
+def test_a_sweep_over_seeds_trains_each_seed_as_it_would_alone(jax_runs, tmp_path):
+    """A train sweep over two jax_ppo seeds runs as one seed-batched program; seed 0's run
+    directory holds what ``train`` alone writes, and its evaluation what that run's is."""
+    from experiments.sweeps import run_sweep
+
+    sweep = {"base": {"kind": "train", "config": os.path.abspath(JAX_CONFIG),
+                      "set": {"train.total_steps": SMOKE_STEPS}},
+             "seeds": [0, 5], "metrics": ["energy_J.input", "episode_return"]}  # fmt: skip
+    path = tmp_path / "seeds.yaml"
+    path.write_text(yaml.safe_dump(sweep))
+    rows = run_sweep(str(path), [], str(tmp_path / "out"), progress=False)["trials"]
+    assert [r["status"] for r in rows] == ["ok", "ok"]
+    assert rows[0]["wall_s"] == rows[1]["wall_s"]  # one group: one program
+    for name in EVAL_FILES:
+        assert os.path.isfile(tmp_path / "out" / rows[0]["run_dir"] / name), name
+    alone = json.loads((jax_runs[0] / "eval.json").read_text())
+    assert rows[0]["metrics"]["energy_J.input"] == pytest.approx(alone["energy_J"]["input"],
+                                                                 rel=SEED_SWEEP_RTOL)  # fmt: skip
+    assert rows[1]["metrics"]["energy_J.input"] != rows[0]["metrics"]["energy_J.input"]
+
+
 def test_evaluate_reproduces_eval_json_and_refuses_another_machine(jax_runs, tmp_path):
     run = jax_runs[0]
     assert main(["evaluate", str(run / "checkpoint"), "--out", str(tmp_path / "e")]) == 0

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -64,9 +65,13 @@ def export_policy(model: PPO | SAC, normalize: VecNormalize, activation: str):
 class _Progress(BaseCallback):
     """A tqdm bar, and every ``eval_every`` steps: export, evaluate, log, save."""
 
-    def __init__(self, config: TrainConfig, out_dir: str, sha: str, env: tuple) -> None:
+    def __init__(
+        self, config: TrainConfig, out_dir: str, sha: str, env: tuple,
+        on_evaluation: Callable[[dict[str, Any]], None] | None = None,
+    ) -> None:  # fmt: skip
         super().__init__()
         self.config, self.out_dir, self.sha = config, out_dir, sha
+        self.on_evaluation = on_evaluation
         self.core, self.evaluation = env
         self.next_eval = 0
         self.record: dict[str, Any] | None = None
@@ -99,6 +104,8 @@ class _Progress(BaseCallback):
         os.makedirs(os.path.join(self.out_dir, SB3_DIR), exist_ok=True)
         self.model.save(os.path.join(self.out_dir, SB3_DIR, "model.zip"))
         normalize.save(os.path.join(self.out_dir, SB3_DIR, "vecnormalize.pkl"))
+        if self.on_evaluation is not None:
+            self.on_evaluation(self.record)
 
     def _on_training_end(self) -> None:
         self.bar.close()
@@ -118,8 +125,12 @@ def _model(config: TrainConfig, venv: VecNormalize, out_dir: str) -> PPO | SAC:
     return SAC("MlpPolicy", venv, policy_kwargs=kwargs, **hp, **common)
 
 
-def train_sb3(config: TrainConfig, out_dir: str, sha: str, resume: bool) -> dict[str, Any]:
-    """Train ``sb3_ppo`` or ``sb3_sac``; returns the final checkpoint's evaluation record."""
+def train_sb3(
+    config: TrainConfig, out_dir: str, sha: str, resume: bool,
+    on_evaluation: Callable[[dict[str, Any]], None] | None = None,
+) -> dict[str, Any]:  # fmt: skip
+    """Train ``sb3_ppo`` or ``sb3_sac``; returns the final checkpoint's evaluation record
+    (``on_evaluation`` as :func:`experiments.train.train`'s)."""
     core, training, evaluation = env_and_params(config)
     env = ExcavatorEnv(**config.env_kwargs())
     env.set_params(training)
@@ -135,7 +146,7 @@ def train_sb3(config: TrainConfig, out_dir: str, sha: str, resume: bool) -> dict
     else:
         venv = VecNormalize(vec, gamma=gamma)
         model = _model(config, venv, out_dir)
-    progress = _Progress(config, out_dir, sha, (core, evaluation))
+    progress = _Progress(config, out_dir, sha, (core, evaluation), on_evaluation)
     remaining = config.train.total_steps - (model.num_timesteps if resume else 0)
     if remaining <= 0:  # resumed a finished run: evaluate what it saved
         directory = os.path.join(out_dir, CHECKPOINT_DIR)
