@@ -12,12 +12,12 @@ from experiments.random_episodes import random_episodes as run_random_episodes
 # faster than the rate-limited PAV can open adds a transient above that.
 RELIEF_TOLERANCE = 1.0e6  # [Pa]
 LEDGER_CLOSURE = 0.005  # |residual| / input, as on the cycles (DESIGN.md section 4)
-# Known gap, kept visible: one of jcb_micro's 1,000 EH episodes (key 314) misses by 5.5 %
-# (-111 J of 2,024 J). In the batched program its bucket's cap side, near 0.07 MPa, cavitates;
-# the cavity's collapse drives the arm's chambers to 55-74 MPa within an interval. The same
-# episode run alone does not cavitate and closes (-0.19 J): a hard switch at the vapour pressure
-# that float32 rounding decides, and a collapse the cavity model makes violent.
-CAVITY_COLLAPSE_GAP = {("jcb_micro", "electro_hydraulic")}
+# jcb_micro's EH episode with key 314 missed by 5.5 % (-111 J of 2,024 J) on the three-step port
+# solve: in the batched program its bucket's cap side cavitated and the cavity's collapse drove
+# the arm's chambers to 55-74 MPa within an interval, where the same episode alone did not
+# cavitate. On the one-step solve (session 19) it closes like the rest; float32 rounding decides
+# that switch at the vapour pressure, so the violent collapse is still the cavity model's (issue
+# 13), only no longer hit by these 1,000 episodes.
 
 
 CASES = [(m, c) for m in MACHINES for c in sorted(CIRCUITS)]
@@ -40,9 +40,6 @@ def test_gallery_stays_under_relief_setting(random_episodes):
     assert np.max(random_episodes["high"]) <= random_episodes["relief"] + RELIEF_TOLERANCE
 
 
-def test_ledger_closes_under_random_inputs(random_episodes, request):
-    if random_episodes["case"] in CAVITY_COLLAPSE_GAP:
-        reason = "a batched episode's cavity collapse: 5.5 % on one of 1,000 episodes"
-        request.node.add_marker(pytest.mark.xfail(reason=reason, strict=True))
+def test_ledger_closes_under_random_inputs(random_episodes):
     ep = random_episodes
     assert np.max(np.abs(ep["residual"]) / ep["energy_in"]) < LEDGER_CLOSURE

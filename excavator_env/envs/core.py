@@ -409,9 +409,15 @@ def held(rows: Any, n_rows: int) -> Any:
     return (np if isinstance(rows, np.ndarray) else jnp).pad(rows, pad, mode="edge")
 
 
+# [-] of stroke: a cycle's first control step moves its reference about 1e-5 of stroke from its
+# first pose; another cycle's first pose lies a large share of the stroke away
+START_POSE_TOLERANCE = 0.01
+
+
 def check_params(params: EnvParams) -> None:
     """A ValueError naming the field if the references and ``cycle_steps`` disagree (a cycle
-    replaced without its length would read past its end, clamped, without a word)."""
+    replaced without its length would read past its end, clamped, without a word), or the
+    references start away from ``theta_guess``'s pose (another cycle's, without its start)."""
     rows = params.x_ref.shape[-2]
     if params.v_ref.shape != params.x_ref.shape:
         raise ValueError(f"v_ref: shape {params.v_ref.shape}, x_ref's is {params.x_ref.shape}")
@@ -419,6 +425,15 @@ def check_params(params: EnvParams) -> None:
     if np.any(steps < 1) or np.any(steps > rows):
         raise ValueError(f"cycle_steps: {steps.tolist()} must be in [1, {rows}], x_ref's rows; "
                          "set it with x_ref when replacing the cycle")  # fmt: skip
+    lk = params.machine.linkage
+    if np.ndim(params.theta_guess) == 1 and np.ndim(lk.cylinder_stroke) == 1:  # one machine
+        # an episode from step 0 starts at theta_guess's pose, the cycle's first
+        first = np.asarray(linkage.strokes(lk, params.theta_guess))
+        gap = np.max(np.abs(np.asarray(params.x_ref)[..., 0, :] - first) / lk.cylinder_stroke)
+        if gap > START_POSE_TOLERANCE:
+            raise ValueError(f"theta_guess: its pose is {gap:.3f} of stroke from x_ref[0]; "
+                             "references of another cycle need that cycle's first pose "
+                             "(default_params(machine, cycle) builds both)")  # fmt: skip
 
 
 def episode_machine(params: EnvParams, state: EnvState) -> MachineParams:

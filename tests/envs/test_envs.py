@@ -34,7 +34,12 @@ SEEDED_STEPS = 5  # steps compared between vector env i and a single env seeded 
 REWARD_SUM_RTOL = 1e-6  # float32 sum of the terms against the reward summed in float32
 SHORT = 12  # [control steps] episodes cut to this in the autoreset tests
 N_ENVS = 4
-CASES = [(m, c, a) for m in MACHINES for c, modes in CIRCUIT_MODES.items() for a in modes]
+# every circuit and action mode once, the machines in turn: the checkers test the API (spaces,
+# dtypes, seeding, the step's returns), and a machine enters the env only as params data
+CASES = [
+    (list(MACHINES)[i % len(MACHINES)], circuit, mode)
+    for i, (circuit, mode) in enumerate((c, a) for c, modes in CIRCUIT_MODES.items() for a in modes)
+]
 
 
 def _short(params, steps: int = SHORT):
@@ -68,6 +73,17 @@ def test_params_whose_cycle_length_disagrees_with_the_references_are_refused():
         env.set_params(eqx.tree_at(lambda p: (p.x_ref, p.v_ref), params, cut))
     env.set_params(with_references(params, *cut))
     assert int(env.params.cycle_steps) == 100
+
+
+def test_references_of_another_cycle_without_its_first_pose_are_refused():
+    """The episode starts at ``theta_guess``'s pose: levelling's references on digging's start
+    would open with a step of a large share of the stroke, so they are refused by name."""
+    env = gym.make(ENV_ID).unwrapped
+    levelling = gym.make(ENV_ID, cycle="jcmas_levelling").unwrapped.params
+    with pytest.raises(ValueError, match="theta_guess: its pose is"):
+        env.set_params(with_references(env.params, levelling.x_ref, levelling.v_ref))
+    env.set_params(levelling)  # the cycle's references with its own first pose
+    assert int(env.params.cycle_steps) == int(levelling.cycle_steps)
 
 
 def test_a_mode_a_circuit_cannot_take_is_refused():
