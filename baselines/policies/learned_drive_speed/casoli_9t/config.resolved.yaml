@@ -1,5 +1,6 @@
 algorithm:
   activation: tanh
+  actor_sees_phase: true
   clip_range: 0.2
   ent_coef: 0.0
   gae_lambda: 0.95
@@ -25,6 +26,12 @@ env:
     control_dt: 0.02
     sim_dt: 0.002
   machine: casoli_9t
+  motions:
+    count: 64
+    move_probability: 0.6
+    pace_max: 2.0
+    seed: 0
+    share: 0.0
   randomisation:
     payload_max: 500.0
     start_noise: 0.0
