@@ -214,3 +214,14 @@ def test_every_metric_names_a_number_of_a_result_record():
 
     for name in METRICS:
         assert np.isfinite(metric_value(record, name)), name
+
+
+@pytest.mark.parametrize("path", sorted(SMOKE.parent.glob("*.yaml")), ids=lambda p: p.stem)
+def test_every_shipped_sweep_config_expands_into_valid_trials(path):
+    """The shipped examples validate against their base configs, as `sweep` checks before it
+    runs anything (nothing runs here)."""
+    from experiments.sweeps.config import expand, load_sweep
+
+    sweep, base = load_sweep(str(path), [])
+    trials = expand(sweep, base)
+    assert len(trials) >= 2 and len({t.id for t in trials}) == len(trials)

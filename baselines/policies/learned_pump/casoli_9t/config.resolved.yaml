@@ -47,5 +47,5 @@ env:
 train:
   eval_every: 524288
   num_envs: 1024
-  seed: 0
+  seed: 2
   total_steps: 6291456

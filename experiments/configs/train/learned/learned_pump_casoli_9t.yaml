@@ -42,6 +42,11 @@ algorithm:
   imitate: {teacher: tuned_pump_margin_pid, num_envs: 256, n_steps: 600, epochs: 20}
 train:
   total_steps: 6291456  # 12 evaluation periods
-  seed: 0
+  # on plant 341a5e588b346eb8 seeds 0, 1, 2 kept 186.2, 144.7 and 129.3 kJ within the budget
+  # on digging (seeds 1 and 2 seed-batched: experiments/configs/sweeps/
+  # learned_pump_seeds_casoli_9t.yaml; seed 2 alone, as shipped: 128.4 kJ): the warm start
+  # under-supplies the spools (34 kJ, 9.5 % RMS) and the seed decides where PPO recovers to;
+  # the seed of least input on the training cycle ships
+  seed: 2
   num_envs: 1024
   eval_every: 524288   # [env steps] evaluation, TensorBoard and checkpoint cadence
