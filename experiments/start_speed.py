@@ -1,12 +1,12 @@
-"""What the env's start from its standby at the drive's nominal speed costs a constant-speed
-open-centre episode (docs/learning.md, "Oracles"; the oracle test's ``START_SPEED_GAP``).
+"""What the start from the standby at the drive's nominal speed costs a constant-speed
+open-centre episode (docs/learning.md, "Oracles").
 
     python experiments/start_speed.py [--machine casoli_9t] [--cycle jcmas_digging]
 
 The env's episode (pump mode, the action at the speed floor all cycle) from its own standby,
 settled at the nominal speed, and from a standby settled at the floor; beside them the
-benchmark's rollout of ``tuned_drive_speed``, which starts settled at its own speed. Prints the
-input and PAV energy [J] of each.
+benchmark's rollout of ``tuned_drive_speed``, which starts from the same standby at the nominal
+speed as the env (so the first and last agree). Prints the input and PAV energy [J] of each.
 """
 
 import argparse

@@ -162,16 +162,6 @@ def test_each_shipped_policy_reevaluates_to_its_recorded_evaluation(benchmark):
             assert row["within_tracking_budget"] and not row["terminated"]
 
 
-# The env starts every episode from its standby at the drive's nominal speed, and so do the
-# oracles; a constant-speed rollout starts settled at its own speed. On casoli_9t (1,500 r/min
-# nominal, a 0.2 s lag and a 1,000 r/min/s ramp) the fall to the 1,000 r/min floor costs the
-# env 1.1 kJ (experiments/start_speed.py: 0.61 % of digging's input over the rollout's, 0.93 % of
-# levelling's); on jcb_micro (1,068 r/min nominal, 0.05 s) nothing measurable. So a rollout at
-# another speed than nominal is bounded by its oracle only up to that start.
-START_SPEED_GAP = 0.01  # [-] of input
-STARTS_AT_ITS_OWN_SPEED = {"tuned_drive_speed"}
-
-
 def _bounded_by(records, oracle, machine, cycle):
     """The rows an oracle bounds: on its circuit, machine and cycle, commanding no more than it
     does (:func:`baselines.commands`), within the tracking budget."""
@@ -195,9 +185,10 @@ def test_no_strategy_beats_its_oracle(benchmark):
                 found = row["oracle"]["found_input_J"]
                 replayed = row["energy_J"]["input"]
                 assert replayed == pytest.approx(found, rel=ORACLE_REPLAY_RTOL), name
+                # every strategy starts from the standby at the nominal drive speed (env and
+                # rollout alike), so a constant-speed rollout is bounded like the rest
                 for other in _bounded_by(records, oracle, machine, cycle):
-                    gap = START_SPEED_GAP if other["strategy"] in STARTS_AT_ITS_OWN_SPEED else 0.0
-                    floor = replayed * (1.0 - ORACLE_REPLAY_RTOL - gap)
+                    floor = replayed * (1.0 - ORACLE_REPLAY_RTOL)
                     assert other["energy_J"]["input"] >= floor, (other["strategy"], *name)
 
 
