@@ -19,7 +19,7 @@ from gymnasium.vector import AutoresetMode
 
 import excavator_env  # noqa: F401  (registers the env id)
 from excavator_env.envs import ENV_ID
-from excavator_env.envs.core import CIRCUIT_MODES, with_references
+from excavator_env.envs.core import CIRCUIT_MODES, OBS_OPERATOR_SPOOL, with_references
 from excavator_env.envs.gym_env import ExcavatorEnv, ExcavatorVectorEnv
 from excavator_env.params import MACHINES
 
@@ -30,6 +30,9 @@ FLOAT32_ATOL = 1e-5
 # (measured 1.01e-5 after 24 steps on jcb_micro's open centre); a wrong reset or a wrong start
 # offset moves the observations by O(0.1), so this still tells the bookkeeping apart
 TRAJECTORY_ATOL = 1e-4
+# two float32 ulps of the longest cylinder's pin-to-pin length: a stroke is that length less a
+# constant, and the batched and the single programs' trig round it apart (measured 0.6 ulp)
+LENGTH_ROUNDING_ULPS = 2
 SEEDED_STEPS = 5  # steps compared between vector env i and a single env seeded s + i
 REWARD_SUM_RTOL = 1e-6  # float32 sum of the terms against the reward summed in float32
 SHORT = 12  # [control steps] episodes cut to this in the autoreset tests
@@ -45,6 +48,27 @@ CASES = [
 def _short(params, steps: int = SHORT):
     """Params whose cycle ends after ``steps`` control steps (truncation comes from them)."""
     return with_references(params, params.x_ref[:steps], params.v_ref[:steps])
+
+
+def _operator_atol(params) -> float:
+    """[-] the operator's suggested spools (observed) near zero stroke error, where an episode
+    starts: the law's steepest slope, gain x (1 + overlap / width) [1/m]
+    (controllers/operator.py), times the strokes' float32 rounding
+    (:data:`LENGTH_ROUNDING_ULPS`)."""
+    op, lk = params.operator, params.machine.linkage
+    slope = np.max(np.asarray(op.gain) * (1.0 + np.asarray(op.deadband) / op.deadband_width))
+    longest = np.max(np.asarray(lk.cylinder_min_length) + np.asarray(lk.cylinder_stroke))
+    return float(slope * LENGTH_ROUNDING_ULPS * np.spacing(np.float32(longest)))
+
+
+def _assert_observations_agree(batched, single, params) -> None:
+    """Every observation within :data:`FLOAT32_ATOL`, the operator's spools within the rounding
+    its law amplifies (:func:`_operator_atol`; about 4e-5 on jcb_micro's open centre)."""
+    operator = np.zeros(batched.shape[-1], bool)
+    operator[OBS_OPERATOR_SPOOL] = True
+    np.testing.assert_allclose(batched[..., ~operator], single[..., ~operator], atol=FLOAT32_ATOL)
+    np.testing.assert_allclose(batched[..., operator], single[..., operator],
+                               atol=_operator_atol(params))  # fmt: skip
 
 
 def _random_actions(rng, shape, n):
@@ -192,7 +216,7 @@ def test_envs_reset_alone_or_together_run_the_episodes_of_single_envs():
     for i, env in enumerate(singles):
         env.set_params(per_env[i])
         looped.append(env.reset(seed=21 + i)[0])
-    np.testing.assert_allclose(obs, np.stack(looped), atol=FLOAT32_ATOL)
+    _assert_observations_agree(obs, np.stack(looped), base)
     ended, resets_per_step = np.zeros(n_envs, bool), []
     for a in actions:
         obs, _, terminated, truncated, _ = vec.step(a)
@@ -311,7 +335,7 @@ def test_episode_randomness_is_a_keyword_and_comes_from_the_seed():
                        randomisation=RANDOMISED)  # fmt: skip
     obs, _ = vec.reset(seed=1)
     # env i runs seed + i's episodes, batched (float32 rounding apart)
-    np.testing.assert_allclose(obs, np.stack(first), atol=FLOAT32_ATOL)
+    _assert_observations_agree(obs, np.stack(first), env.unwrapped.params)
 
 
 @pytest.mark.parametrize(
