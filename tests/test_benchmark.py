@@ -89,17 +89,19 @@ def test_each_tuned_constant_replays_its_tuning_and_beats_its_baseline(benchmark
 ONE_LOOP_RTOL = 1e-5
 
 
-# The env starts an episode at x_ref[0], the reference at the end of step 0; the rollout at the
-# cycle's first pose, 1.2e-5 m away. On classic_load_sensing that gap reaches 1.2e-4 of input
-# (valves), and the benchmark's two-cycle batch adds 4.4e-5 against a single rollout. Starting
-# the env at the first pose made env and single rollout bit-identical but moved the vector
-# env's first operator command by 1.4e-5 (tests/envs); not landed, see the session 13 note.
-START_POSE_GAP = pytest.mark.xfail(strict=True, reason="env start pose 1.2e-5 m off the cycle's")
+# The env episode and a single rollout are bit-identical (session 19: both start at the cycle's
+# first pose from one standby). The benchmark runs each program as a batch of both cycles, and on
+# classic_load_sensing that batch's float32 rounding grows through the LS pump's margin loop to
+# 1.7e-4 of input (valves, measured in session 21; fixed_pump_open_centre: 3e-7): a batched-
+# against-single gap, kept visible here rather than hidden under a wider ONE_LOOP_RTOL.
+LS_BATCH_ROUNDING_GAP = pytest.mark.xfail(
+    strict=True, reason="the benchmark's two-cycle batch, 1.7e-4 of input on load sensing"
+)
 
 
 @pytest.mark.parametrize(
     "strategy",
-    ["fixed_pump_open_centre", pytest.param("classic_load_sensing", marks=START_POSE_GAP)],
+    ["fixed_pump_open_centre", pytest.param("classic_load_sensing", marks=LS_BATCH_ROUNDING_GAP)],
 )
 def test_the_env_episode_and_the_benchmark_record_agree(benchmark, strategy):
     """A baseline through the env (valves mode, the operator's observed suggestion as the
