@@ -12,12 +12,8 @@ from experiments.random_episodes import random_episodes as run_random_episodes
 # faster than the rate-limited PAV can open adds a transient above that.
 RELIEF_TOLERANCE = 1.0e6  # [Pa]
 LEDGER_CLOSURE = 0.005  # |residual| / input, as on the cycles (DESIGN.md section 4)
-# jcb_micro's EH episode with key 314 missed by 5.5 % (-111 J of 2,024 J) on the three-step port
-# solve: in the batched program its bucket's cap side cavitated and the cavity's collapse drove
-# the arm's chambers to 55-74 MPa within an interval, where the same episode alone did not
-# cavitate. On the one-step solve (session 19) it closes like the rest; float32 rounding decides
-# that switch at the vapour pressure, so the violent collapse is still the cavity model's (issue
-# 13), only no longer hit by these 1,000 episodes.
+# No case is exempt: jcb_micro's EH episode 314, whose batched cavity collapse missed by 5.5 % on
+# the three-step port solve, closes on the one-step one; the collapse itself is issue 13's.
 
 
 CASES = [(m, c) for m in MACHINES for c in sorted(CIRCUITS)]

@@ -433,7 +433,7 @@ def check_params(params: EnvParams) -> None:
         if gap > START_POSE_TOLERANCE:
             raise ValueError(f"theta_guess: its pose is {gap:.3f} of stroke from x_ref[0]; "
                              "references of another cycle need that cycle's first pose "
-                             "(default_params(machine, cycle) builds both)")  # fmt: skip
+                             "(the params of an env made with cycle=... hold both)")  # fmt: skip
 
 
 def episode_machine(params: EnvParams, state: EnvState) -> MachineParams:
