@@ -3,7 +3,7 @@
 ``kind`` says what a strategy is in a comparison: a ``baseline`` (the fixed names of DESIGN.md:
 machines as they are built), a ``reference`` (a law that frames the comparison but is not a
 product: :mod:`controllers.flow_matching`, and the tuned constants of :mod:`baselines.tuned`,
-each a baseline with one setting at its best constant under the tracking budget), a
+each a baseline with its settings at their best constants under the tracking budget), a
 ``learned`` policy (:mod:`baselines.learned`: a shipped checkpoint that drives the env's pump or
 pump and valve channel, the operator's spool suggestion in its observation), an ``oracle``
 (:mod:`baselines.oracle`: the best schedule of a channel found knowing the cycle). The
@@ -14,7 +14,7 @@ pump and valve channel, the operator's spool suggestion in its observation), an 
 from dataclasses import dataclass
 from types import ModuleType
 
-from baselines.tuned import DRIVE_SPEED, LS_MARGIN, PID_MARGIN, TunedSetting
+from baselines.tuned import DRIVE_SPEED, LS_MARGIN, PID_GAIN_SCALE, PID_MARGIN, TunedSetting
 from controllers import flow_matching, pump_margin
 
 
@@ -27,7 +27,7 @@ class Strategy:
     kind: str  # "baseline", "reference", "learned" or "oracle"
     description: str
     pump_law: ModuleType | None = None  # init/update module that commands the displacement
-    tuned: TunedSetting | None = None  # the setting a tuned constant moves (baselines.tuned)
+    tuned: tuple[TunedSetting, ...] = ()  # the settings a tuned constant moves (baselines.tuned)
     tunes: str | None = None  # the baseline whose setting it moves
     action_mode: str | None = None  # a learned policy's or an oracle's env action mode
     against: tuple[str, ...] = ()  # the tuned constants on the same channel
@@ -68,24 +68,25 @@ STRATEGIES: dict[str, Strategy] = {
 }
 
 
-def _tuned(name: str, base: str, setting: TunedSetting, what: str) -> Strategy:
-    """The baseline ``base`` with ``setting`` (``what`` it moves) at its tuned constant."""
+def _tuned(name: str, base: str, settings: tuple[TunedSetting, ...], what: str) -> Strategy:
+    """The baseline ``base`` with ``settings`` (``what`` they are) at their tuned constants."""
     b = STRATEGIES[base]
     return Strategy(
         name=name, circuit=b.circuit, kind="reference",
         description=f"{base} with {what} at its best constant under the tracking budget, tuned "
         "on jcmas_digging (baselines/tuned.py)",
-        pump_law=b.pump_law, tuned=setting, tunes=base,
+        pump_law=b.pump_law, tuned=settings, tunes=base,
     )  # fmt: skip
 
 
 STRATEGIES |= {
     s.name: s
     for s in (
-        _tuned("tuned_load_sensing", "classic_load_sensing", LS_MARGIN,
+        _tuned("tuned_load_sensing", "classic_load_sensing", (LS_MARGIN,),
                "the LS pump's margin spring"),
-        _tuned("tuned_pump_margin_pid", "pump_margin_pid", PID_MARGIN, "its margin set point"),
-        _tuned("tuned_drive_speed", "fixed_pump_open_centre", DRIVE_SPEED, "the drive speed"),
+        _tuned("tuned_pump_margin_pid", "pump_margin_pid", (PID_MARGIN, PID_GAIN_SCALE),
+               "its margin set point and a scale on its feedback gains"),
+        _tuned("tuned_drive_speed", "fixed_pump_open_centre", (DRIVE_SPEED,), "the drive speed"),
     )
 }  # fmt: skip
 STRATEGIES |= {
@@ -135,7 +136,7 @@ def commands(strategy: str) -> frozenset[str]:
     speed) and ``valves`` (the spools). An oracle bounds every strategy on its circuit whose
     channels are among its own."""
     s = STRATEGIES[strategy]
-    mode = s.action_mode or ("pump" if s.pump_law is not None or s.tuned is not None else None)
+    mode = s.action_mode or ("pump" if s.pump_law is not None or s.tuned else None)
     return frozenset({"pump": {"pump"}, "pump_valves": {"pump", "valves"}, None: set()}[mode])
 
 

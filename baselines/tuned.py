@@ -1,8 +1,11 @@
-"""Tuned constants: the best constant of one setting of a baseline, under the tracking budget.
+"""Tuned constants: the best constant settings of a baseline, under the tracking budget.
 
 A tuned constant is the simple alternative a learned law must beat on the same channel (issue
-14): the baseline's own law with one setting moved to the value that spends the least input on
-``jcmas_digging`` while the operator still tracks within :data:`TRACKING_BUDGET`. It is tuned on
+14): the baseline's own law with its settings moved to the values that spend the least input on
+``jcmas_digging`` while the operator still tracks within :data:`TRACKING_BUDGET`. Most move one
+setting; ``tuned_pump_margin_pid`` moves two, the PID's set point and a scale on its feedback
+gains, because the ``pid_margin_gains`` sweep showed the gains matter as much as the set point
+(docs/sweeps.md), and a learned pump law is free in both. It is tuned on
 digging only and replayed unchanged on levelling. The values are data,
 ``baselines/tuned_constants.json``, written by ``experiments/tune_constants.py``, which records
 the plant fingerprint they were tuned on (:func:`excavator_env.fingerprint.code_fingerprint`).
@@ -23,13 +26,15 @@ import equinox as eqx
 from jax import Array
 from jax import numpy as jnp
 
+from controllers import pump_margin
+from controllers.pump_margin_design import OPERATING_POINTS, linearise, margins
 from excavator_env.fingerprint import code_fingerprint
 from excavator_env.params import get_machine
 from excavator_env.params.types import MachineParams
 
 MPA = 1.0e6  # [Pa]
 TUNED_FILE = Path(__file__).parent / "tuned_constants.json"
-TUNED_SCHEMA = "excavator-gym/tuned-constants/v1"
+TUNED_SCHEMA = "excavator-gym/tuned-constants/v2"  # v2: every setting of a constant
 TUNED_ON = "jcmas_digging"  # levelling is never tuned on
 
 
@@ -53,7 +58,9 @@ def within_budget(tracking: dict, budget: TrackingBudget = TRACKING_BUDGET) -> b
     )
 
 
-SETTING_KEYS = ("ls.regulator.margin", "pump_law.margin", "drive.speed")
+SETTING_KEYS = ("ls.regulator.margin", "pump_law.margin", "pump_law.gain_scale", "drive.speed")
+# the PID's feedback gains that ``pump_law.gain_scale`` multiplies
+PID_GAINS = ("kp", "ki", "kd")
 
 
 class Controls(NamedTuple):
@@ -79,7 +86,8 @@ class TunedSetting:
     """One setting of a baseline that a tuned constant moves.
 
     ``key`` names it (``ls.regulator.margin``: the LS pump's FC spring; ``pump_law.margin``:
-    the PID's set point; ``drive.speed``: the open-centre drive speed command), ``unit`` its SI
+    the PID's set point; ``pump_law.gain_scale``: a factor on the PID's ``kp``, ``ki`` and
+    ``kd`` as given; ``drive.speed``: the open-centre drive speed command), ``unit`` its SI
     unit, ``range_of`` the range searched on a machine (by name).
     """
 
@@ -93,6 +101,8 @@ class TunedSetting:
             return float(controls.machine.ls.regulator.margin)
         if self.key == "pump_law.margin":
             return float(controls.pump_params.margin)
+        if self.key == "pump_law.gain_scale":
+            return 1.0  # a scale on the gains ``controls`` carries: the baseline's own is 1
         if self.key == "drive.speed":
             return float(controls.speed)
         raise ValueError(f"tuned setting {self.key!r}: expected one of {sorted(SETTING_KEYS)}")
@@ -105,6 +115,12 @@ class TunedSetting:
             return controls._replace(machine=machine)
         if self.key == "pump_law.margin":
             pump_params = eqx.tree_at(lambda p: p.margin, controls.pump_params, value)
+            return controls._replace(pump_params=pump_params)
+        if self.key == "pump_law.gain_scale":
+            gains = tuple(value * getattr(controls.pump_params, g) for g in PID_GAINS)
+            pump_params = eqx.tree_at(
+                lambda p: tuple(getattr(p, g) for g in PID_GAINS), controls.pump_params, gains
+            )
             return controls._replace(pump_params=pump_params)
         if self.key == "drive.speed":
             return controls._replace(speed=jnp.asarray(value))
@@ -119,6 +135,30 @@ _PID_SET_POINT = (
     "[estimate] a software set point: from 0.5 MPa, where tracking has long collapsed (issue 14 "
     "measured the cliff at 1.2-1.3 MPa on jcb_micro), to 3.0 MPa, above the seeds' 2 MPa"
 )
+
+
+_GAIN_FLOOR = 0.5  # [-] half the designed gains: the margin loop's crossover halves
+DESIGN_CONTROL_DT = 0.02  # [s] the control interval the PID's gains were designed at
+
+
+@cache
+def _stable_gain_range(machine_name: str) -> Range:
+    """From half the designed PID gains to the scale at which the linearised margin loop loses
+    stability at its worst operating point: a uniform scale on kp, ki and kd scales the loop,
+    so that limit is 10^(GM / 20) of the designed gains' least gain margin GM."""
+    machine = get_machine(machine_name)
+    params = pump_margin.default_params(machine, machine_name)
+    least_db = min(
+        margins(linearise(machine, point), params, DESIGN_CONTROL_DT).gain_db
+        for point in OPERATING_POINTS
+    )
+    return Range(
+        _GAIN_FLOOR, float(10.0 ** (least_db / 20.0)),
+        f"[estimate] from half the designed gains (the margin loop's crossover halves) to the "
+        f"linearised loop's stability limit, 10^(GM/20) of the designed gains' least gain margin "
+        f"GM = {least_db:.2f} dB over controllers/pump_margin_design.OPERATING_POINTS at "
+        f"{DESIGN_CONTROL_DT} s: above it the margin loop is unstable at that operating point",
+    )  # fmt: skip
 
 
 def _drive_range(machine_name: str) -> Range:
@@ -141,15 +181,24 @@ PID_MARGIN = TunedSetting(
     key="pump_law.margin", unit="Pa",
     range_of=lambda _machine: Range(0.5 * MPA, 3.0 * MPA, _PID_SET_POINT),
 )  # fmt: skip
+PID_GAIN_SCALE = TunedSetting(key="pump_law.gain_scale", unit="-", range_of=_stable_gain_range)
 DRIVE_SPEED = TunedSetting(key="drive.speed", unit="rad/s", range_of=_drive_range)
 
 
 class TunedConstant(NamedTuple):
-    """A shipped tuned value and what it was tuned on."""
+    """A shipped tuned constant and what it was tuned on."""
 
-    value: float  # [unit of the setting]
-    on_floor: bool  # the value is the range's lower end: the hardware allows no less
+    value: float  # [unit of the first setting] the first setting's value
+    on_floor: bool  # the first setting is its range's lower end: the hardware allows no less
     fingerprint: str  # the plant it was tuned on
+    values: dict[str, float]  # [unit of each setting] every setting's value, by key
+    on_bound: dict[str, str | None]  # the end of its range each setting sits on, by key
+
+    def apply(self, settings: tuple[TunedSetting, ...], controls: Controls) -> Controls:
+        """``controls`` with every one of ``settings`` at its tuned value."""
+        for setting in settings:
+            controls = setting.apply(controls, self.values[setting.key])
+        return controls
 
 
 @cache
@@ -189,13 +238,21 @@ def load_tuned(strategy: str, machine_name: str, path: Path = TUNED_FILE) -> Tun
             f"{_current_fingerprint()}; rerun experiments/tune_constants.py --out {path}",
             stacklevel=2,
         )
-    return TunedConstant(float(entry["value"]), bool(entry["on_floor"]), fingerprint)
+    values = {item["key"]: float(item["value"]) for item in entry["settings"]}
+    on_bound = {item["key"]: item["on_bound"] for item in entry["settings"]}
+    return TunedConstant(
+        float(entry["value"]), bool(entry["on_floor"]), fingerprint, values, on_bound
+    )
 
 
 def load_family(strategy: str, machine_name: str, path: Path = TUNED_FILE) -> list[dict]:
-    """Every setting the search tried for ``strategy`` on ``machine_name``: rows of ``value``,
-    ``input_J``, ``rms_share_of_stroke`` and ``max_share_of_stroke``, by value."""
-    return _entry(strategy, machine_name, path)["family"]
+    """The family of constants over ``strategy``'s first setting on ``machine_name``, any other
+    setting at its tuned value: rows of ``value``, ``input_J``, ``rms_share_of_stroke`` and
+    ``max_share_of_stroke``, by value."""
+    entry = _entry(strategy, machine_name, path)
+    others = {item["key"]: item["value"] for item in entry["settings"][1:]}
+    return [r for r in entry["family"]
+            if all(r["values"][k] == v for k, v in others.items())]  # fmt: skip
 
 
 @cache

@@ -181,10 +181,13 @@ class RunConfig(BaseModel):
             if name not in fields:
                 raise ValueError(f"controller.params.{name}: not a scalar parameter of "
                                  f"{law.__name__}; known: {fields}")  # fmt: skip
-        tuned = strategy.tuned
-        if tuned is not None and tuned.key.removeprefix("pump_law.") in section.params:
-            raise ValueError(f"controller.params.{tuned.key.removeprefix('pump_law.')}: strategy "
-                             f"{self.strategy!r} sets it from its tuned constant")  # fmt: skip
+        tuned = {setting.key.removeprefix("pump_law.") for setting in strategy.tuned}
+        for name in sorted(tuned & set(section.params)):
+            raise ValueError(f"controller.params.{name}: strategy {self.strategy!r} sets it "
+                             "from its tuned constant")  # fmt: skip
+        if "gain_scale" in tuned and section.gain_scale != 1.0:
+            raise ValueError(f"controller.gain_scale: strategy {self.strategy!r} sets it from "
+                             "its tuned constant")  # fmt: skip
         if section.gain_scale != 1.0 and not GAIN_FIELDS.get(law.__name__):
             raise ValueError(f"controller.gain_scale: {law.__name__} has no feedback gains")
         return self

@@ -201,14 +201,15 @@ def plot_energy_tracking(
     title: str,
 ) -> None:  # fmt: skip
     """Input energy [kJ] against the worst actuator's tracking RMS [% of stroke]: each record as
-    a point (marker by ``kind``), each tuned setting's family of constants as a curve (rows with
-    ``input_J`` and ``rms_share_of_stroke``), the tracking budget as a vertical line."""
+    a point (marker by ``kind``), each tuned constant's family over its first setting as a curve
+    (rows with ``input_J`` and ``rms_share_of_stroke``; :func:`baselines.tuned.load_family`),
+    the tracking budget as a vertical line."""
     markers = {"baseline": "o", "reference": "s", "learned": "^", "oracle": "*"}
     fig, ax = plt.subplots(figsize=(8, 5))
     for name, rows in families.items():
         rms = [100 * r["rms_share_of_stroke"] for r in rows]
         ax.plot(rms, [r["input_J"] / 1e3 for r in rows], "-", lw=1, alpha=0.6,
-                label=f"{name}: every constant")  # fmt: skip
+                label=f"{name}: over its first setting")  # fmt: skip
     for r in records:
         rms, energy = 100 * r["tracking"]["rms_share_of_stroke"], r["energy_J"]["input"] / 1e3
         ax.plot(rms, energy, markers.get(r["kind"], "x"), ms=7,

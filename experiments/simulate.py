@@ -111,10 +111,9 @@ def tracking_inputs(config: RunConfig) -> TrackingInputs:
     cycle = get_cycle(config.cycle, machine, config.integrator.control_dt)
     pump_law, pump_params = pump_controller(config, machine)
     controls = Controls(machine, pump_params, jnp.asarray(machine.drive.speed_nominal))
-    setting = STRATEGIES[config.strategy].tuned
-    if setting is not None:  # the operator and the cycle stay the machine's as built
-        tuned = load_tuned(config.strategy, config.machine.name)
-        controls = setting.apply(controls, tuned.value)
+    settings = STRATEGIES[config.strategy].tuned
+    if settings:  # the operator and the cycle stay the machine's as built
+        controls = load_tuned(config.strategy, config.machine.name).apply(settings, controls)
     return TrackingInputs(
         circuit=get_circuit(config.circuit),
         pump_law=pump_law,
@@ -229,11 +228,12 @@ def result_record(run: Run, config_sha256: str) -> dict:
         record["duration_s"] = len(run.series["x"]) * cfg.integrator.control_dt
         record["terminated"] = bool(np.any(run.series["terminated"]))
         record["within_tracking_budget"] &= not record["terminated"]
-    if strategy.tuned is not None:
+    if strategy.tuned:
         tuned = load_tuned(cfg.strategy, cfg.machine.name)
-        record["tuned"] = {"setting": strategy.tuned.key, "unit": strategy.tuned.unit,
-                           "value": tuned.value, "on_floor": tuned.on_floor,
-                           "tuned_on": TUNED_ON}  # fmt: skip
+        first = strategy.tuned[0]
+        record["tuned"] = {"setting": first.key, "unit": first.unit, "value": tuned.value,
+                           "on_floor": tuned.on_floor, "values": tuned.values,
+                           "on_bound": tuned.on_bound, "tuned_on": TUNED_ON}  # fmt: skip
     return record
 
 

@@ -57,8 +57,8 @@ def test_every_run_tracks_within_the_bound_and_closes_its_ledger(benchmark):
         assert r["tracking"]["max_share_of_stroke"] <= TRACKING_MAX, name
 
 
-# [-] of input: the tuning ran 40 settings in one batch, the benchmark both machines x cycles of
-# the baseline and the tuned constant in another;
+# [-] of input: the tuning ran up to 200 settings in one batch, the benchmark both machines x
+# cycles of the baseline and the tuned constant in another;
 # batched float32 rollouts agree to about 1e-5 (tests/envs: batched == looped)
 REPLAY_RTOL = 1e-4
 
@@ -69,12 +69,15 @@ def test_each_tuned_constant_replays_its_tuning_and_beats_its_baseline(benchmark
     config, records, _ = benchmark
     shipped = json.loads(TUNED_FILE.read_text())["strategies"]
     for name, strategy in STRATEGIES.items():
-        if strategy.tuned is None:
+        if not strategy.tuned:
             continue
         for machine in config.machines:
             tuned = _case(records, machine, TUNED_ON, name)
             entry = shipped[name][machine]
-            assert tuned["tuned"]["value"] == entry["value"]
+            assert tuned["tuned"]["values"] == {e["key"]: e["value"] for e in entry["settings"]}
+            assert tuned["tuned"]["on_bound"] == {
+                e["key"]: e["on_bound"] for e in entry["settings"]
+            }
             assert tuned["within_tracking_budget"], (name, machine, tuned["tracking"])
             assert tuned["energy_J"]["input"] == pytest.approx(
                 entry["digging"]["input_J"], rel=REPLAY_RTOL

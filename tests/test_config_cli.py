@@ -33,6 +33,7 @@ LEDGER_CLOSURE = 0.005  # DESIGN.md section 4: |residual| < 0.5 % of input
         (["strategy=pump_margin_pid", "controller.params.margin=-1"], "controller.params.margin"),
         (["strategy=pump_margin_pid", "controller.gain_scale=0"], "gain_scale"),
         (["strategy=tuned_pump_margin_pid", "controller.params.margin=1e6"], "tuned constant"),
+        (["strategy=tuned_pump_margin_pid", "controller.gain_scale=2"], "controller.gain_scale"),
     ],
 )
 def test_bad_input_names_the_field(capsys, overrides, field):

@@ -8,9 +8,25 @@ import textwrap
 import pytest
 
 from baselines import STRATEGIES
-from baselines.tuned import TRACKING_BUDGET, TUNED_FILE, TUNED_SCHEMA, load_tuned, within_budget
+from baselines.tuned import (
+    DESIGN_CONTROL_DT,
+    PID_GAIN_SCALE,
+    TRACKING_BUDGET,
+    TUNED_FILE,
+    TUNED_SCHEMA,
+    Controls,
+    load_tuned,
+    within_budget,
+)
+from controllers import pump_margin
+from controllers.pump_margin_design import OPERATING_POINTS, linearise, margins
 from excavator_env.fingerprint import code_fingerprint
+from excavator_env.params import get_machine
 from experiments.tune_constants import FLOOR_RTOL, TUNED
+
+# [dB] the gain margin at the range's end: the margins are read off python-control's discrete
+# frequency response, whose crossing it interpolates
+GAIN_MARGIN_ATOL_DB = 0.05
 
 
 @pytest.fixture(scope="module")
@@ -30,20 +46,39 @@ def test_the_tuned_constants_were_made_on_this_plant(shipped):
 def test_every_tuned_value_is_the_best_of_its_family_within_the_budget(shipped):
     assert shipped["budget"] == TRACKING_BUDGET._asdict()
     for strategy in TUNED:
+        settings = STRATEGIES[strategy].tuned
         for machine_name, entry in shipped["strategies"][strategy].items():
             name = f"{strategy} on {machine_name}"
-            span = STRATEGIES[strategy].tuned.range_of(machine_name)
-            assert span.lower <= entry["value"] <= span.upper, name
-            assert entry["on_floor"] == (
-                entry["value"] == pytest.approx(span.lower, rel=FLOOR_RTOL)
-            )
+            assert [e["key"] for e in entry["settings"]] == [s.key for s in settings], name
+            for setting, item in zip(settings, entry["settings"], strict=True):
+                span = setting.range_of(machine_name)
+                assert span.lower <= item["value"] <= span.upper, (name, setting.key)
+                at = [end for end, bound in (("lower", span.lower), ("upper", span.upper))
+                      if item["value"] == pytest.approx(bound, rel=FLOOR_RTOL)]  # fmt: skip
+                assert item["on_bound"] == (at[0] if at else None), (name, setting.key)
+            assert entry["value"] == entry["settings"][0]["value"], name
+            assert entry["on_floor"] == (entry["settings"][0]["on_bound"] == "lower"), name
             feasible = [r for r in entry["family"] if within_budget(r)]
             best = min(feasible, key=lambda r: r["input_J"])
-            assert best["value"] == entry["value"], name
-            # the baseline's own setting was a candidate: the tuned constant is never worse
-            (own,) = [r for r in entry["family"] if r["value"] == entry["baseline_value"]]
+            assert best["values"] == {e["key"]: e["value"] for e in entry["settings"]}, name
+            # the baseline's own settings were a candidate: the tuned constant is never worse
+            own_values = {e["key"]: e["baseline_value"] for e in entry["settings"]}
+            (own,) = [r for r in entry["family"] if r["values"] == own_values]
             if within_budget(own):
                 assert best["input_J"] <= own["input_J"], name
+
+
+def test_the_pid_gain_scale_range_ends_where_the_linearised_loop_does():
+    """``tuned_pump_margin_pid``'s gain scale stops at the margin loop's stability limit: there
+    the designed gains' least gain margin is used up, so the loop's margin is 0 dB."""
+    for machine_name in ("jcb_micro", "casoli_9t"):
+        machine = get_machine(machine_name)
+        params = pump_margin.default_params(machine, machine_name)
+        upper = PID_GAIN_SCALE.range_of(machine_name).upper
+        scaled = PID_GAIN_SCALE.apply(Controls(machine, params, 0.0), upper).pump_params
+        least = min(margins(linearise(machine, p), scaled, DESIGN_CONTROL_DT).gain_db
+                    for p in OPERATING_POINTS)  # fmt: skip
+        assert abs(least) < GAIN_MARGIN_ATOL_DB, machine_name
 
 
 def test_the_fingerprint_ignores_docstrings_and_comments_but_not_code(tmp_path, monkeypatch):
