@@ -1,7 +1,6 @@
 # learned_pump on casoli_9t from its shipped training config over three training seeds
-# (docs/sweeps.md, docs/learning.md): the shipped config's seed is the one of least input on
-# digging within the tracking budget. Two seeds are one seed-batched jax_ppo program (about
-# 10 minutes for two here).
+# (docs/sweeps.md, docs/learning.md): how far the training seed moves the shipped policy's
+# digging input. Two seeds are one seed-batched jax_ppo program (about 10 minutes for two here).
 #   excavator-gym sweep --config experiments/configs/sweeps/learned_pump_seeds_casoli_9t.yaml --out runs/sweep_seeds_casoli
 # Schema: experiments/sweeps/config.py.
 base:

@@ -12,7 +12,7 @@ algorithm:
     epochs: 20
     n_steps: 600
     num_envs: 256
-    teacher: tuned_pump_margin_pid
+    teacher: pump_margin_pid
   learning_rate: 0.0001
   log_std_init: -2.0
   max_grad_norm: 0.5
@@ -47,5 +47,5 @@ env:
 train:
   eval_every: 524288
   num_envs: 1024
-  seed: 2
+  seed: 0
   total_steps: 6291456

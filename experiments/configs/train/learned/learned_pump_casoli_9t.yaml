@@ -37,16 +37,14 @@ algorithm:
   activation: tanh
   log_std_init: -2.0
   reward_scale: 0.1
-  # warm start: the PID's law at its tuned set point; from the default set point (2.0 MPa) the
-  # policy stayed near the PID's margin and ended 3.4 % above tuned_pump_margin_pid
-  imitate: {teacher: tuned_pump_margin_pid, num_envs: 256, n_steps: 600, epochs: 20}
+  # warm start: the PID's law as designed (2.0 MPa, designed gains), as on jcb_micro. Imitating
+  # the PID at its tuned constant under-supplies the spools (34 kJ at 9.5 % RMS alone, set point
+  # tuned) and the seed decided where PPO recovered to: on plant 341a5e588b346eb8 seeds 0, 1, 2
+  # kept 186.2, 144.7 and 129.3 kJ within the budget from the set point alone tuned, seed 2
+  # 202.7 kJ from the set point and gains tuned
+  imitate: {teacher: pump_margin_pid, num_envs: 256, n_steps: 600, epochs: 20}
 train:
   total_steps: 6291456  # 12 evaluation periods
-  # on plant 341a5e588b346eb8 seeds 0, 1, 2 kept 186.2, 144.7 and 129.3 kJ within the budget
-  # on digging (seeds 1 and 2 seed-batched: experiments/configs/sweeps/
-  # learned_pump_seeds_casoli_9t.yaml; seed 2 alone, as shipped: 128.4 kJ): the warm start
-  # under-supplies the spools (34 kJ, 9.5 % RMS) and the seed decides where PPO recovers to;
-  # the seed of least input on the training cycle ships
-  seed: 2
+  seed: 0
   num_envs: 1024
   eval_every: 524288   # [env steps] evaluation, TensorBoard and checkpoint cadence
