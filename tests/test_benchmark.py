@@ -63,11 +63,14 @@ def test_every_run_tracks_within_the_bound_and_closes_its_ledger(benchmark):
 # cycles of the baseline and the tuned constant in another;
 # batched float32 rollouts agree to about 1e-5 (tests/envs: batched == looped)
 REPLAY_RTOL = 1e-4
-# [-] of input, load sensing only: its pump's margin loop grows float32 rounding (the batch
-# layout, the CPU's vector width) to 1-2e-4 of input over a cycle, measured in session 22 at
-# 1.3e-4 between two CPUs' tunings and 1.9e-4 between the tuning's batch and the benchmark's
-# on one; the same gap as LS_BATCH_ROUNDING_GAP below
-LS_REPLAY_RTOL = 3e-4
+# [-] of input, a circuit with a margin loop (the LS pump's, the EH pump's PID): the loop grows
+# float32 rounding (the batch layout, the CPU's vector width) to about 2e-4 of input over a
+# cycle, the more the nearer it runs to its stability limit, where tuned_pump_margin_pid's
+# gains sit. Measured in session 22: 1.9e-4 (tuned_load_sensing, casoli_9t) and 2.0e-4
+# (tuned_pump_margin_pid, jcb_micro) between the tuning's batch and the benchmark's on one CPU,
+# 1.3e-4 between two CPUs' tunings of one value; CI replays on another CPU, so both add up.
+# The same gap as LS_BATCH_ROUNDING_GAP below.
+MARGIN_LOOP_REPLAY_RTOL = 5e-4
 
 
 def test_each_tuned_constant_replays_its_tuning_and_beats_its_baseline(benchmark):
@@ -86,7 +89,8 @@ def test_each_tuned_constant_replays_its_tuning_and_beats_its_baseline(benchmark
                 e["key"]: e["on_bound"] for e in entry["settings"]
             }
             assert tuned["within_tracking_budget"], (name, machine, tuned["tracking"])
-            rtol = LS_REPLAY_RTOL if strategy.circuit == "load_sensing" else REPLAY_RTOL
+            margin_loop = strategy.circuit in ("load_sensing", "electro_hydraulic")
+            rtol = MARGIN_LOOP_REPLAY_RTOL if margin_loop else REPLAY_RTOL
             assert tuned["energy_J"]["input"] == pytest.approx(
                 entry["digging"]["input_J"], rel=rtol
             ), (name, machine)
