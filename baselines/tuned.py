@@ -142,15 +142,22 @@ DESIGN_CONTROL_DT = 0.02  # [s] the control interval the PID's gains were design
 
 
 @cache
+def design_linearisations(machine_name: str) -> tuple:
+    """The PID's margin loop linearised at each of the design's operating points
+    (:data:`controllers.pump_margin_design.OPERATING_POINTS`); the gains do not enter them."""
+    machine = get_machine(machine_name)
+    return tuple(linearise(machine, point) for point in OPERATING_POINTS)
+
+
+@cache
 def _stable_gain_range(machine_name: str) -> Range:
     """From half the designed PID gains to the scale at which the linearised margin loop loses
     stability at its worst operating point: a uniform scale on kp, ki and kd scales the loop,
     so that limit is 10^(GM / 20) of the designed gains' least gain margin GM."""
-    machine = get_machine(machine_name)
-    params = pump_margin.default_params(machine, machine_name)
+    params = pump_margin.default_params(get_machine(machine_name), machine_name)
     least_db = min(
-        margins(linearise(machine, point), params, DESIGN_CONTROL_DT).gain_db
-        for point in OPERATING_POINTS
+        margins(lin, params, DESIGN_CONTROL_DT).gain_db
+        for lin in design_linearisations(machine_name)
     )
     return Range(
         _GAIN_FLOOR, float(10.0 ** (least_db / 20.0)),

@@ -15,11 +15,12 @@ from baselines.tuned import (
     TUNED_FILE,
     TUNED_SCHEMA,
     Controls,
+    design_linearisations,
     load_tuned,
     within_budget,
 )
 from controllers import pump_margin
-from controllers.pump_margin_design import OPERATING_POINTS, linearise, margins
+from controllers.pump_margin_design import margins
 from excavator_env.fingerprint import code_fingerprint
 from excavator_env.params import get_machine
 from experiments.tune_constants import FLOOR_RTOL, TUNED
@@ -76,8 +77,8 @@ def test_the_pid_gain_scale_range_ends_where_the_linearised_loop_does():
         params = pump_margin.default_params(machine, machine_name)
         upper = PID_GAIN_SCALE.range_of(machine_name).upper
         scaled = PID_GAIN_SCALE.apply(Controls(machine, params, 0.0), upper).pump_params
-        least = min(margins(linearise(machine, p), scaled, DESIGN_CONTROL_DT).gain_db
-                    for p in OPERATING_POINTS)  # fmt: skip
+        least = min(margins(lin, scaled, DESIGN_CONTROL_DT).gain_db
+                    for lin in design_linearisations(machine_name))  # fmt: skip
         assert abs(least) < GAIN_MARGIN_ATOL_DB, machine_name
 
 
