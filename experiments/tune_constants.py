@@ -11,7 +11,7 @@ local optimiser: input against setting has a cliff where tracking collapses (iss
 one between 1.3 and 1.2 MPa of the PID's set point), and the budget is a constraint, not a
 smooth cost; a grid sees the whole family, which the JSON keeps for the energy-tracking plots.
 Levelling is never tuned on: the benchmark replays the values.
-About 15 minutes on this project's 2-core CPU.
+About 10 minutes on this project's 2-core CPU (9 in session 22).
 """
 
 import argparse
