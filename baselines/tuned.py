@@ -193,13 +193,21 @@ DRIVE_SPEED = TunedSetting(key="drive.speed", unit="rad/s", range_of=_drive_rang
 
 
 class TunedConstant(NamedTuple):
-    """A shipped tuned constant and what it was tuned on."""
+    """A shipped tuned constant and what it was tuned on; its settings in the strategy's order."""
 
-    value: float  # [unit of the first setting] the first setting's value
-    on_floor: bool  # the first setting is its range's lower end: the hardware allows no less
     fingerprint: str  # the plant it was tuned on
     values: dict[str, float]  # [unit of each setting] every setting's value, by key
     on_bound: dict[str, str | None]  # the end of its range each setting sits on, by key
+
+    @property
+    def value(self) -> float:
+        """[unit of the first setting] the first setting's value."""
+        return next(iter(self.values.values()))
+
+    @property
+    def on_floor(self) -> bool:
+        """Whether the first setting is its range's lower end: the hardware allows no less."""
+        return next(iter(self.on_bound.values())) == "lower"
 
     def apply(self, settings: tuple[TunedSetting, ...], controls: Controls) -> Controls:
         """``controls`` with every one of ``settings`` at its tuned value."""
@@ -247,9 +255,7 @@ def load_tuned(strategy: str, machine_name: str, path: Path = TUNED_FILE) -> Tun
         )
     values = {item["key"]: float(item["value"]) for item in entry["settings"]}
     on_bound = {item["key"]: item["on_bound"] for item in entry["settings"]}
-    return TunedConstant(
-        float(entry["value"]), bool(entry["on_floor"]), fingerprint, values, on_bound
-    )
+    return TunedConstant(fingerprint, values, on_bound)
 
 
 def load_family(strategy: str, machine_name: str, path: Path = TUNED_FILE) -> list[dict]:
