@@ -36,14 +36,30 @@ jax.config.update("jax_compilation_cache_dir", os.environ[_XLA_CACHE_VARIABLE])
 jax.config.update("jax_compilation_cache_max_size", _XLA_CACHE_BYTES)
 jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)  # [s] skip trivial ones
 
-# The longest files first, each started while the other worker takes the rest (measured on 2
-# cores: about 14, 9, 9 and 6 minutes of one worker): xdist keeps the collection order
-# (--no-loadscope-reorder) and hands out whole files.
+# The files longest first (longest-processing-time order), each handed to whichever worker is
+# free, the short ones unlisted after them: xdist keeps the collection order
+# (--no-loadscope-reorder) and hands out whole files. Seconds of one worker in session 23's
+# suite on 2 cores; the order, not the figures, matters (the old order left one worker 186 s
+# longer than the other, this one 2 s, replaying those figures greedily).
 _LONGEST_FIRST = (
-    "tests/envs/test_envs.py",
-    "tests/envs/test_reward.py",
-    "tests/test_reference_solve.py",
-    "tests/test_benchmark.py",
+    "tests/envs/test_envs.py",  # 611, before its checker cases were cut to four
+    "tests/envs/test_reward.py",  # 479
+    "tests/test_benchmark.py",  # 431
+    "tests/test_reference_solve.py",  # 333
+    "tests/test_training.py",  # 245
+    "tests/test_excavator_circuits.py",  # 242
+    "tests/test_sweeps.py",  # 256, before Ray reused its workers
+    "tests/test_robustness.py",  # 196
+    "tests/envs/test_sb3.py",  # 136
+    "tests/test_table3.py",  # 127
+    "tests/test_continuous_rhs.py",  # 100
+    "tests/envs/test_motions.py",  # 98
+    "tests/test_open_centre_physics.py",  # 95
+    "tests/test_jax_ppo.py",  # 94
+    "tests/test_config_cli.py",  # 62
+    "tests/test_load_sensing_bench.py",  # 56
+    "tests/test_imitation.py",  # 51
+    "tests/test_controllers.py",  # 48
 )
 
 

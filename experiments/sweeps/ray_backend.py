@@ -81,7 +81,7 @@ def run_ray(
     tuner = tune.Tuner(
         tune.with_resources(_ray_trial, {"cpu": 1}),
         param_space=space,
-        tune_config=tune.TuneConfig(scheduler=scheduler),
+        tune_config=tune.TuneConfig(scheduler=scheduler, reuse_actors=True),
         run_config=tune.RunConfig(storage_path=storage, name="tune", verbose=int(progress)),
     )
     try:

@@ -37,12 +37,18 @@ SEEDED_STEPS = 5  # steps compared between vector env i and a single env seeded 
 REWARD_SUM_RTOL = 1e-6  # float32 sum of the terms against the reward summed in float32
 SHORT = 12  # [control steps] episodes cut to this in the autoreset tests
 N_ENVS = 4
-# every circuit and action mode once, the machines in turn: the checkers test the API (spaces,
-# dtypes, seeding, the step's returns), and a machine enters the env only as params data
-CASES = [
-    (list(MACHINES)[i % len(MACHINES)], circuit, mode)
-    for i, (circuit, mode) in enumerate((c, a) for c, modes in CIRCUIT_MODES.items() for a in modes)
+# The checkers test the API: the spaces and dtypes come from the action mode alone, the step's
+# returns from the circuit, and a machine enters only as params data. So the default env, then
+# every other circuit's modes, the machines in turn: every circuit and every mode once (what the
+# open centre's pump entry commands, every circuit and mode's episodes, are tests/envs/test_reward)
+_OTHER_CIRCUITS = [
+    (c, m) for c, modes in CIRCUIT_MODES.items() if c != "open_centre" for m in modes
+]  # fmt: skip
+CASES = [("jcb_micro", "open_centre", "valves")] + [
+    (list(MACHINES)[(i + 1) % len(MACHINES)], circuit, mode)
+    for i, (circuit, mode) in enumerate(_OTHER_CIRCUITS)
 ]
+assert {mode for _, _, mode in CASES} == {m for modes in CIRCUIT_MODES.values() for m in modes}
 
 
 def _short(params, steps: int = SHORT):
