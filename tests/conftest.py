@@ -38,9 +38,10 @@ jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)  # [s] skip
 
 # The files longest first (longest-processing-time order), each handed to whichever worker is
 # free, the short ones unlisted after them: xdist keeps the collection order
-# (--no-loadscope-reorder) and hands out whole files. Seconds of one worker in session 23's
-# suite on 2 cores; the order, not the figures, matters (the old order left one worker 186 s
-# longer than the other, this one 2 s, replaying those figures greedily).
+# (--no-loadscope-reorder) and hands out whole files. Seconds of one worker, session 23's suite
+# of the code before this order on 2 cores (a file's time varies by a third between runs; the
+# order, not the figures, matters): replaying them greedily, the old order left one worker 186 s
+# longer than the other, this one 2 s.
 _LONGEST_FIRST = (
     "tests/envs/test_envs.py",  # 611, before its checker cases were cut to four
     "tests/envs/test_reward.py",  # 479

@@ -38,9 +38,10 @@ REWARD_SUM_RTOL = 1e-6  # float32 sum of the terms against the reward summed in 
 SHORT = 12  # [control steps] episodes cut to this in the autoreset tests
 N_ENVS = 4
 # The checkers test the API: the spaces and dtypes come from the action mode alone, the step's
-# returns from the circuit, and a machine enters only as params data. So the default env, then
-# every other circuit's modes, the machines in turn: every circuit and every mode once (what the
-# open centre's pump entry commands, every circuit and mode's episodes, are tests/envs/test_reward)
+# returns from the circuit, and a machine enters only as params data. So they run the default
+# env, then every other circuit's modes, the machines in turn: every circuit and every mode
+# once. The open centre's pump modes (the pump entry commanding the drive speed) run their
+# episodes in tests/envs/test_reward.py, as every circuit and mode does.
 _OTHER_CIRCUITS = [
     (c, m) for c, modes in CIRCUIT_MODES.items() if c != "open_centre" for m in modes
 ]  # fmt: skip
