@@ -27,14 +27,21 @@ DEFAULT_SUBSTEPS = 10  # sim_dt = 2 ms, the default
 # session instead, one directory for both xdist workers (the controller makes it before they
 # start and removes it at the end). Empty at the start of every run: nothing carries over
 # between runs. A size limit turns on the cache's file lock, which makes it safe to share.
+# The settings are also exported, so that the processes the tests start (the CLI, rl-zoo3,
+# Ray's workers) load the programs the suite has compiled rather than compiling them again.
 _XLA_CACHE_VARIABLE = "EXCAVATOR_GYM_TEST_XLA_CACHE"
 _XLA_CACHE_BYTES = 8 * 2**30  # [B] a bound, never reached: it only switches the lock on
 if _XLA_CACHE_VARIABLE not in os.environ:
     os.environ[_XLA_CACHE_VARIABLE] = tempfile.mkdtemp(prefix="excavator-gym-xla-")
     atexit.register(shutil.rmtree, os.environ[_XLA_CACHE_VARIABLE], ignore_errors=True)
-jax.config.update("jax_compilation_cache_dir", os.environ[_XLA_CACHE_VARIABLE])
-jax.config.update("jax_compilation_cache_max_size", _XLA_CACHE_BYTES)
-jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)  # [s] skip trivial ones
+_XLA_CACHE_SETTINGS = {
+    "jax_compilation_cache_dir": os.environ[_XLA_CACHE_VARIABLE],
+    "jax_compilation_cache_max_size": _XLA_CACHE_BYTES,
+    "jax_persistent_cache_min_compile_time_secs": 0.5,  # [s] skip trivial programs
+}
+for _name, _value in _XLA_CACHE_SETTINGS.items():
+    jax.config.update(_name, _value)
+    os.environ[_name.upper()] = str(_value)
 
 # The files longest first (longest-processing-time order), each handed to whichever worker is
 # free, the short ones unlisted after them: xdist keeps the collection order

@@ -9,12 +9,10 @@ import sys
 import time
 from pathlib import Path
 
-import jax
 import numpy as np
 import pytest
 import yaml
 
-from experiments.benchmark import CACHE_SETTINGS
 from experiments.cli import main
 from experiments.sweeps import run_sweep
 from experiments.sweeps.config import METRICS
@@ -101,9 +99,9 @@ def test_a_killed_sweep_resumes_with_the_trials_it_did_not_finish(smoke_runs, tm
     out = tmp_path / "sweep"
     command = [sys.executable, "-m", "experiments.cli", "sweep", "--config", str(SMOKE),
                "--out", str(out), "--workers", "1"]  # fmt: skip
-    # the suite's compile cache (tests/conftest.py): the CLI loads the fixture's programs
-    cache = {key.upper(): str(jax.config.values[key]) for key in CACHE_SETTINGS}
-    env = {**os.environ, **cache, "PYTHONPATH": str(ROOT)}
+    # the environment holds the suite's compile cache (tests/conftest.py): the CLI loads the
+    # fixture's programs
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
     process = subprocess.Popen(command, cwd=ROOT, env=env, stdout=subprocess.DEVNULL,
                                stderr=subprocess.PIPE)  # fmt: skip
     deadline = time.monotonic() + RUN_TIMEOUT

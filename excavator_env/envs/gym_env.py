@@ -94,34 +94,34 @@ def single_functions(core: Excavator, layout: FlatLayout) -> SingleFunctions:
     ``layout``, and shared by every env of them. The configuration is bound, not a static
     argument: jit's static-argument path cost 0.45 ms a call. Params are buffers passed on
     every call, so that ``set_params`` with params of the same layout never recompiles; state
-    and params cross as one buffer per dtype (:mod:`excavator_env.envs.transfer`)."""
+    and params cross as one buffer per dtype (:mod:`excavator_env.envs.transfer`).
 
-    def host_outputs(outputs):
-        obs, _, reward, terminated, truncated, info = outputs
-        return obs, (reward, terminated, truncated, info._asdict())
-
-    def reset_tree(key, param_buffers):
-        return core_reset(core, key, layout.unpack(param_buffers))
-
+    The layouts come from jitted functions' ``eval_shape``, whose traces the compiled reset and
+    step reuse: the core is traced once, not once for its shapes and again to compile it."""
+    reset_tree = jax.jit(
+        lambda key, param_buffers: core_reset(core, key, layout.unpack(param_buffers))
+    )
     key = jax.ShapeDtypeStruct((2,), jnp.uint32)
-    state = FlatLayout.of(jax.eval_shape(reset_tree, key, layout.structs())[1])
+    state = FlatLayout.of(reset_tree.eval_shape(key, layout.structs())[1])
 
     def reset(key, param_buffers):
         obs, new = reset_tree(key, param_buffers)
         return obs, state.pack(new)
 
+    @jax.jit
     def outputs(state_buffers, action, param_buffers):
-        return core_step(
+        obs, new, reward, terminated, truncated, info = core_step(
             core, None, state.unpack(state_buffers), action, layout.unpack(param_buffers)
         )
+        return state.pack(new), (obs, (reward, terminated, truncated, info._asdict()))
 
     def step(state_buffers, action, param_buffers):
-        out = outputs(state_buffers, action, param_buffers)
-        return state.pack(out[1]), pack(host_outputs(out), 0)
+        new, host = outputs(state_buffers, action, param_buffers)
+        return new, pack(host, 0)
 
     action = jax.ShapeDtypeStruct((core.action_size,), jnp.float32)
-    probe = jax.eval_shape(outputs, state.structs(), action, layout.structs())
-    leaves, treedef = jax.tree.flatten(host_outputs(probe)[1])
+    probe = outputs.eval_shape(state.structs(), action, layout.structs())[1]
+    leaves, treedef = jax.tree.flatten(probe[1])
     if any(leaf.shape for leaf in leaves):
         raise ValueError("single_functions: every step output but the observation must be scalar")
     return SingleFunctions(jax.jit(reset), jax.jit(step), state, treedef)
@@ -403,14 +403,16 @@ def batched_functions(core: Excavator, params: EnvParams, num_envs: int, mode: A
     leaves = jax.tree.leaves(params)
     per_env = all(np.ndim(x) >= 1 and np.shape(x)[0] == num_envs for x in leaves) and num_envs > 1
     batched = autoreset_functions(core, num_envs, mode == AutoresetMode.SAME_STEP, per_env)
+    # jitted for their shapes: the compiled reset and step reuse these traces
+    reset = jax.jit(lambda chains: batched.reset(chains, params))
+    step = jax.jit(lambda carry, actions: batched.step(carry, actions, params))
 
     def host_step(carry, actions):
-        obs, carry, *outputs = batched.step(carry, actions, params)
+        obs, carry, *outputs = step(carry, actions)
         return carry, pack((obs, *outputs), 1)
 
-    reset = jax.jit(lambda chains: batched.reset(chains, params))
     chains = jax.ShapeDtypeStruct((num_envs, 2), jnp.uint32)
-    carry = jax.eval_shape(reset, chains)[1]
+    carry = reset.eval_shape(chains)[1]
     actions = jax.ShapeDtypeStruct((num_envs, core.action_size), jnp.float32)
-    obs, _, *outputs = jax.eval_shape(lambda c, a: batched.step(c, a, params), carry, actions)
+    obs, _, *outputs = step.eval_shape(carry, actions)
     return Batched(reset, jax.jit(host_step), HostLayout.of((obs, *outputs)))
