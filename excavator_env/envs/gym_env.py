@@ -109,18 +109,18 @@ def single_functions(core: Excavator, layout: FlatLayout) -> SingleFunctions:
         return obs, state.pack(new)
 
     @jax.jit
-    def outputs(state_buffers, action, param_buffers):
+    def step_tree(state_buffers, action, param_buffers):
         obs, new, reward, terminated, truncated, info = core_step(
             core, None, state.unpack(state_buffers), action, layout.unpack(param_buffers)
         )
         return state.pack(new), (obs, (reward, terminated, truncated, info._asdict()))
 
     def step(state_buffers, action, param_buffers):
-        new, host = outputs(state_buffers, action, param_buffers)
+        new, host = step_tree(state_buffers, action, param_buffers)
         return new, pack(host, 0)
 
     action = jax.ShapeDtypeStruct((core.action_size,), jnp.float32)
-    probe = outputs.eval_shape(state.structs(), action, layout.structs())[1]
+    probe = step_tree.eval_shape(state.structs(), action, layout.structs())[1]
     leaves, treedef = jax.tree.flatten(probe[1])
     if any(leaf.shape for leaf in leaves):
         raise ValueError("single_functions: every step output but the observation must be scalar")
