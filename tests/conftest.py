@@ -27,8 +27,9 @@ DEFAULT_SUBSTEPS = 10  # sim_dt = 2 ms, the default
 # session instead, one directory for both xdist workers (the controller makes it before they
 # start and removes it at the end). Empty at the start of every run: nothing carries over
 # between runs. A size limit turns on the cache's file lock, which makes it safe to share.
-# The settings are also exported, so that the processes the tests start (the CLI, rl-zoo3,
-# Ray's workers) load the programs the suite has compiled rather than compiling them again.
+# The settings are also exported, so that the processes the tests start (the CLI, rl-zoo3)
+# load the programs the suite has compiled rather than compiling them again; the benchmark's
+# pool and Ray's workers get them from their caller (experiments.benchmark.CACHE_SETTINGS).
 _XLA_CACHE_VARIABLE = "EXCAVATOR_GYM_TEST_XLA_CACHE"
 _XLA_CACHE_BYTES = 8 * 2**30  # [B] a bound, never reached: it only switches the lock on
 if _XLA_CACHE_VARIABLE not in os.environ:

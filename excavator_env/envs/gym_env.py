@@ -120,8 +120,8 @@ def single_functions(core: Excavator, layout: FlatLayout) -> SingleFunctions:
         return new, pack(host, 0)
 
     action = jax.ShapeDtypeStruct((core.action_size,), jnp.float32)
-    probe = step_tree.eval_shape(state.structs(), action, layout.structs())[1]
-    leaves, treedef = jax.tree.flatten(probe[1])
+    _, (_, scalars) = step_tree.eval_shape(state.structs(), action, layout.structs())
+    leaves, treedef = jax.tree.flatten(scalars)
     if any(leaf.shape for leaf in leaves):
         raise ValueError("single_functions: every step output but the observation must be scalar")
     return SingleFunctions(jax.jit(reset), jax.jit(step), state, treedef)
