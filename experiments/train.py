@@ -312,7 +312,8 @@ def _jax_ppo_seeds(
         for seed, board in enumerate(boards):  # each seed's warm start as it would be alone
             alone = _seed_state(state, seed, settings.num_envs)
             one, losses = warm_start(core, training, settings, alone, imitate.teacher,
-                                     imitate.num_envs, imitate.n_steps, imitate.epochs)  # fmt: skip
+                                     imitate.num_envs, imitate.n_steps, imitate.epochs,
+                                     imitate.dagger_rounds)  # fmt: skip
             fitted.append(one)
             board.scalars({f"imitate/{k}": v for k, v in losses.items()}, 0)
 

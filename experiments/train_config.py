@@ -91,6 +91,8 @@ class ImitateSection(BaseModel):
     num_envs: int = Field(256, gt=0)  # teacher episodes run side by side
     n_steps: int = Field(600, gt=300)  # [control steps] each; > the return horizon (300)
     epochs: int = Field(20, gt=0)  # over the samples, in minibatches of 4,096
+    # rounds of num_envs episodes driven by the fitted actor, labelled by the teacher (DAgger)
+    dagger_rounds: int = Field(0, ge=0)
 
 
 class JaxPPO(_PPO):

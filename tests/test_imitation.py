@@ -1,14 +1,23 @@
 """jax_ppo's warm start (experiments/trainers/imitation.py): the teacher runs on what the policy
-observes, the fit reproduces its actions, the critic's targets are discounted returns."""
+observes, the fit reproduces its actions, the critic's targets are discounted returns, a student
+drives the DAgger rounds while the teacher labels."""
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from excavator_env.envs.core import OBS_SIZE, Excavator
-from experiments.trainers.imitation import RETURN_HORIZON, _returns, collect, fit, teacher
-from experiments.trainers.jax_ppo import PPOSettings, make_agent
+from excavator_env.envs.core import OBS_PUMP_PRESSURE, OBS_SIZE, Excavator
+from experiments.trainers.imitation import (
+    RETURN_HORIZON,
+    Student,
+    _returns,
+    collect,
+    fit,
+    teacher,
+)
+from experiments.trainers.jax_ppo import ObsStats, PPOSettings, make_agent
 
 SMALL = PPOSettings(num_envs=4, hidden=(32, 32), reward_scale=0.5)
 FIT_SHARE = 0.1  # [-] the fit leaves at most this share of the teacher's action variance
@@ -66,3 +75,26 @@ def test_the_fitted_actor_reproduces_the_teachers_displacement():
     agent = make_agent(key, data["obs"].shape[-1], 1, SMALL)
     _, _, losses = fit(SMALL, agent, data, 300, key)
     assert losses["actor_mse"] < FIT_SHARE * np.var(actions)
+
+
+def test_a_student_drives_while_the_teacher_labels():
+    """DAgger's collection: a student that holds the pump at zero displacement (action -1) drives
+    the envs, so the pump's pressure falls below the teacher's run; the labels are the PID's,
+    which calls for more flow there than on its own run, never the student's -1."""
+    core = Excavator.make("jcb_micro", "electro_hydraulic", "jcmas_digging", action_mode="pump")
+    params = core.default_params
+    act, carry0 = teacher(core, params, "pump_margin_pid")
+    key = jax.random.PRNGKey(0)
+    agent = make_agent(key, OBS_SIZE, 1, SMALL)
+    head = agent.actor[-1]
+    off = eqx.tree_at(lambda a: (a.actor[-1].weight, a.actor[-1].bias), agent,
+                      (jnp.zeros_like(head.weight), jnp.full_like(head.bias, -1.0)))  # fmt: skip
+    student = Student(off, ObsStats(jnp.zeros(OBS_SIZE), jnp.ones(OBS_SIZE), jnp.ones(())), SMALL)
+    run = jax.jit(collect, static_argnums=(0, 2, 5, 6))
+    own = run(core, params, act, carry0, key, 4, 60)
+    driven = run(core, params, act, carry0, key, 4, 60, student)
+    assert np.mean(driven["obs"][10:, :, OBS_PUMP_PRESSURE]) < np.mean(
+        own["obs"][10:, :, OBS_PUMP_PRESSURE]
+    )
+    labels = np.asarray(driven["action"][10:])
+    assert np.all(labels > -1.0) and np.mean(labels) > np.mean(np.asarray(own["action"][10:]))

@@ -98,10 +98,13 @@ def _teaches(s: Strategy, circuit: str) -> bool:
 
 def collect(
     core: Excavator, params: EnvParams, act: Act, carry0: Any, key: Array, num_envs: int,
-    n_steps: int,
+    n_steps: int, student: Student | None = None,
 ) -> dict[str, Array]:  # fmt: skip
-    """``n_steps`` of ``num_envs`` envs under the teacher, each ending episode reset (SB3's
-    same-step reset) with the teacher's memory; leaves (n_steps, num_envs, ...)."""
+    """``n_steps`` of ``num_envs`` envs, each ending episode reset (SB3's same-step reset) with
+    the teacher's memory; leaves (n_steps, num_envs, ...). The teacher drives the envs, or, with
+    a ``student``, the student's deterministic action does while the teacher, run on the same
+    observations, labels them (``action``): DAgger (Ross, Gordon & Bagnell 2011), so the fit
+    also sees the states its own errors lead to."""
     envs = autoreset_functions(core, num_envs, same_step=True)
     batched_act = jax.vmap(act)
     carry0s = jax.tree.map(lambda x: jnp.broadcast_to(x, (num_envs, *jnp.shape(x))), carry0)
@@ -109,7 +112,8 @@ def collect(
     def one(loop, _):
         obs, env, carry = loop
         action, carry = batched_act(carry, obs)
-        next_obs, env, reward, terminated, truncated, _ = envs.step(env, action, params)
+        drive = action if student is None else student.act(obs)
+        next_obs, env, reward, terminated, truncated, _ = envs.step(env, drive, params)
         done = terminated | truncated
         carry = jax.tree.map(
             lambda c, c0: jnp.where(jnp.reshape(done, done.shape + (1,) * (c.ndim - 1)), c0, c),
@@ -175,19 +179,40 @@ def fit(
     return eqx.combine(params, static), stats, jax.tree.map(lambda x: x[-1, -1], losses)
 
 
+class Student(eqx.Module):
+    """A fitted actor as a driver of :func:`collect`: its action mean, clipped as the env
+    clips it."""
+
+    agent: ActorCritic
+    stats: ObsStats
+    settings: PPOSettings = eqx.field(static=True)
+
+    def act(self, obs: Array) -> Array:
+        mean, _ = _apply(self.agent, _standardise(self.settings, self.stats, obs))
+        return jnp.clip(mean, -1.0, 1.0)
+
+
 def warm_start(
     core: Excavator, params: EnvParams, s: PPOSettings, state: TrainState, strategy: str,
-    num_envs: int, n_steps: int, epochs: int,
+    num_envs: int, n_steps: int, epochs: int, dagger_rounds: int = 0,
 ) -> tuple[TrainState, dict[str, float]]:  # fmt: skip
     """The training state of one seed with its agent and observation statistics fitted to the
-    teacher ``strategy``'s episodes (the optimiser's state restarted); the fit's losses."""
+    teacher ``strategy``'s episodes (the optimiser's state restarted); the fit's losses. Each of
+    ``dagger_rounds`` then adds ``num_envs`` episodes driven by the fitted actor and labelled by
+    the teacher, and fits again on everything collected."""
     act, carry0 = teacher(core, params, strategy)
     k_collect, k_fit = jax.random.split(jax.random.fold_in(state.key[0], 1))
-    data = jax.jit(collect, static_argnums=(0, 2, 5, 6))(
-        core, params, act, carry0, k_collect, num_envs, n_steps
-    )
+    collected = jax.jit(collect, static_argnums=(0, 2, 5, 6))
+    fitted = jax.jit(fit, static_argnums=(0, 3))
+    data = collected(core, params, act, carry0, k_collect, num_envs, n_steps)
     agent = jax.tree.map(lambda x: x[0], state.agent)
-    agent, stats, losses = jax.jit(fit, static_argnums=(0, 3))(s, agent, data, epochs, k_fit)
+    agent, stats, losses = fitted(s, agent, data, epochs, k_fit)
+    for k in jax.random.split(jax.random.fold_in(k_collect, 1), dagger_rounds):
+        k_round, k_refit = jax.random.split(k)
+        driven = collected(core, params, act, carry0, k_round, num_envs, n_steps,
+                           Student(agent, stats, s))  # fmt: skip
+        data = jax.tree.map(lambda a, b: jnp.concatenate([a, b], axis=1), data, driven)
+        agent, stats, losses = fitted(s, agent, data, epochs, k_refit)
     agent = eqx.tree_at(lambda a: a.log_std, agent, jnp.full_like(agent.log_std, s.log_std_init))
     stacked = jax.tree.map(lambda x: x[None], agent)
     opt_state = jax.vmap(_optimiser(s).init)(stacked)

@@ -9,10 +9,11 @@ algorithm:
   - 64
   - 64
   imitate:
+    dagger_rounds: 3
     epochs: 20
     n_steps: 600
     num_envs: 256
-    teacher: pump_margin_pid
+    teacher: tuned_pump_margin_pid
   learning_rate: 0.0001
   log_std_init: -2.0
   max_grad_norm: 0.5
@@ -33,9 +34,9 @@ env:
   motions:
     count: 64
     move_probability: 0.6
-    pace_max: 1.25
+    pace_max: 2.0
     seed: 0
-    share: 0.5
+    share: 0.0
   randomisation:
     payload_max: 500.0
     start_noise: 0.0
@@ -45,7 +46,7 @@ env:
     tracking: 0.3
     weights: {}
 train:
-  eval_every: 524288
+  eval_every: 262144
   num_envs: 1024
   seed: 0
   total_steps: 6291456

@@ -1,8 +1,7 @@
 # The shipped `learned_pump` policy of casoli_9t, trained with PPO; it sets
 # the EH pump's displacement; the operator moves the spools.
 # Made by `python experiments/retrain_shipped.py`, or `excavator-gym train --config THIS --out DIR`
-# (DIR/best/ is what ships). Trained on jcmas_digging and random motions; jcmas_levelling
-# is never trained on (held out).
+# (DIR/best/ is what ships). Trained on jcmas_digging only; jcmas_levelling is held out.
 # Schema: experiments/train_config.py (TrainConfig); unknown keys are errors.
 env:
   machine: casoli_9t
@@ -13,9 +12,6 @@ env:
   # 0.3 x DESIGN.md's tracking term: at 1.0 the policy tracked at 1.1 % RMS, half the
   # budget, at 162 kJ
   reward: {weights: {}, tracking: 0.3}
-  # a share of the envs follow random reference motions (excavator_env/envs/motions.py) instead of
-  # the cycle: digging alone left the held-out levelling outside the tracking budget (docs/learning.md)
-  motions: {share: 0.5, count: 64, pace_max: 1.25, move_probability: 0.6, seed: 0}
   randomisation:
     start_offset: 700       # [control steps] of the cycle's ~800: every batch sees every phase
     start_noise: 0.0
@@ -37,14 +33,16 @@ algorithm:
   activation: tanh
   log_std_init: -2.0
   reward_scale: 0.1
-  # warm start: the PID's law as designed (2.0 MPa, designed gains), as on jcb_micro. Imitating
-  # the PID at its tuned constant under-supplies the spools (34 kJ at 9.5 % RMS alone, set point
-  # tuned) and the seed decided where PPO recovered to: on plant 341a5e588b346eb8 seeds 0, 1, 2
-  # kept 186.2, 144.7 and 129.3 kJ within the budget from the set point alone tuned, seed 2
-  # 202.7 kJ from the set point and gains tuned
-  imitate: {teacher: pump_margin_pid, num_envs: 256, n_steps: 600, epochs: 20}
+  # warm start: the tuned PID's law (set point and gains), with 3 DAgger rounds (session 25).
+  # Cloned from the PID's own episodes alone, the memoryless actor under-supplied the spools
+  # (the designed PID's clone: 169.0 kJ at 6.1 % RMS, the PID itself 157.6 kJ at 1.2 %); with the
+  # rounds it evaluates as its teacher does (157.1 kJ at 1.2 %). Random motions (session 16)
+  # left out: from the same warm start PPO raised the input every evaluation with them
+  # (docs/learning.md)
+  imitate: {teacher: tuned_pump_margin_pid, num_envs: 256, n_steps: 600, epochs: 20,
+            dagger_rounds: 3}
 train:
-  total_steps: 6291456  # 12 evaluation periods
+  total_steps: 6291456  # 24 evaluation periods
   seed: 0
   num_envs: 1024
-  eval_every: 524288   # [env steps] evaluation, TensorBoard and checkpoint cadence
+  eval_every: 262144   # [env steps] evaluation, TensorBoard and checkpoint cadence
