@@ -10,6 +10,11 @@ entries. Its episodes, from the training's randomised starts, give the actor's t
 (behaviour cloning, least squares on the action mean) and the critic's (discounted returns,
 counted only where the rollout runs at least :data:`RETURN_HORIZON` steps past them). PPO then
 moves the policy from there. The teacher is a baseline's law, never a learned trace.
+
+The clone is memoryless where the PID has an integral, and fitted only on the states the
+teacher visits; its own errors lead elsewhere. DAgger rounds (Ross, Gordon & Bagnell,
+AISTATS 2011) let the fitted actor drive further episodes, labelled by the teacher run on the
+same observations, and fit again on everything collected.
 """
 
 from __future__ import annotations
@@ -96,6 +101,19 @@ def _teaches(s: Strategy, circuit: str) -> bool:
     )
 
 
+class Student(eqx.Module):
+    """A fitted actor as a driver of :func:`collect`: its action mean, clipped as the env
+    clips it."""
+
+    agent: ActorCritic
+    stats: ObsStats
+    settings: PPOSettings = eqx.field(static=True)
+
+    def act(self, obs: Array) -> Array:
+        mean, _ = _apply(self.agent, _standardise(self.settings, self.stats, obs))
+        return jnp.clip(mean, -1.0, 1.0)
+
+
 def collect(
     core: Excavator, params: EnvParams, act: Act, carry0: Any, key: Array, num_envs: int,
     n_steps: int, student: Student | None = None,
@@ -179,19 +197,6 @@ def fit(
     return eqx.combine(params, static), stats, jax.tree.map(lambda x: x[-1, -1], losses)
 
 
-class Student(eqx.Module):
-    """A fitted actor as a driver of :func:`collect`: its action mean, clipped as the env
-    clips it."""
-
-    agent: ActorCritic
-    stats: ObsStats
-    settings: PPOSettings = eqx.field(static=True)
-
-    def act(self, obs: Array) -> Array:
-        mean, _ = _apply(self.agent, _standardise(self.settings, self.stats, obs))
-        return jnp.clip(mean, -1.0, 1.0)
-
-
 def warm_start(
     core: Excavator, params: EnvParams, s: PPOSettings, state: TrainState, strategy: str,
     num_envs: int, n_steps: int, epochs: int, dagger_rounds: int = 0,
@@ -202,17 +207,17 @@ def warm_start(
     the teacher, and fits again on everything collected."""
     act, carry0 = teacher(core, params, strategy)
     k_collect, k_fit = jax.random.split(jax.random.fold_in(state.key[0], 1))
-    collected = jax.jit(collect, static_argnums=(0, 2, 5, 6))
-    fitted = jax.jit(fit, static_argnums=(0, 3))
-    data = collected(core, params, act, carry0, k_collect, num_envs, n_steps)
+    collect_compiled = jax.jit(collect, static_argnums=(0, 2, 5, 6))
+    fit_compiled = jax.jit(fit, static_argnums=(0, 3))
+    data = collect_compiled(core, params, act, carry0, k_collect, num_envs, n_steps)
     agent = jax.tree.map(lambda x: x[0], state.agent)
-    agent, stats, losses = fitted(s, agent, data, epochs, k_fit)
+    agent, stats, losses = fit_compiled(s, agent, data, epochs, k_fit)
     for k in jax.random.split(jax.random.fold_in(k_collect, 1), dagger_rounds):
         k_round, k_refit = jax.random.split(k)
-        driven = collected(core, params, act, carry0, k_round, num_envs, n_steps,
+        driven = collect_compiled(core, params, act, carry0, k_round, num_envs, n_steps,
                            Student(agent, stats, s))  # fmt: skip
         data = jax.tree.map(lambda a, b: jnp.concatenate([a, b], axis=1), data, driven)
-        agent, stats, losses = fitted(s, agent, data, epochs, k_refit)
+        agent, stats, losses = fit_compiled(s, agent, data, epochs, k_refit)
     agent = eqx.tree_at(lambda a: a.log_std, agent, jnp.full_like(agent.log_std, s.log_std_init))
     stacked = jax.tree.map(lambda x: x[None], agent)
     opt_state = jax.vmap(_optimiser(s).init)(stacked)
