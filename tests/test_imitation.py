@@ -22,6 +22,7 @@ from experiments.trainers.jax_ppo import ObsStats, PPOSettings, make_agent
 SMALL = PPOSettings(num_envs=4, hidden=(32, 32), reward_scale=0.5)
 FIT_SHARE = 0.1  # [-] the fit leaves at most this share of the teacher's action variance
 GEOMETRIC_RTOL = 1e-5  # [-] float32 sum of 400 terms
+KEY = jax.random.PRNGKey(0)  # the PID episodes', the agents' and the fit's
 
 
 def test_a_teacher_without_a_pump_law_on_the_circuit_is_named():
@@ -69,18 +70,17 @@ def pid_episodes():
     core = Excavator.make("jcb_micro", "electro_hydraulic", "jcmas_digging", action_mode="pump")
     params = core.default_params
     act, carry0 = teacher(core, params, "pump_margin_pid")
-    key = jax.random.PRNGKey(0)
     run = jax.jit(collect, static_argnums=(0, 2, 5, 6))
-    args = (core, params, act, carry0, key, 4, RETURN_HORIZON + 40)
+    args = (core, params, act, carry0, KEY, 4, RETURN_HORIZON + 40)
     return args, run, run(*args)
 
 
 def test_the_fitted_actor_reproduces_the_teachers_displacement(pid_episodes):
-    (*_, key, _, _), _, data = pid_episodes
+    _, _, data = pid_episodes
     actions = np.asarray(data["action"][:40])
     assert np.all((actions >= -1.0) & (actions <= 1.0)) and np.std(actions) > 0.05
-    agent = make_agent(key, data["obs"].shape[-1], 1, SMALL)
-    _, _, losses = fit(SMALL, agent, data, 300, key)
+    agent = make_agent(KEY, data["obs"].shape[-1], 1, SMALL)
+    _, _, losses = fit(SMALL, agent, data, 300, KEY)
     assert losses["actor_mse"] < FIT_SHARE * np.var(actions)
 
 
@@ -89,7 +89,7 @@ def test_a_student_drives_while_the_teacher_labels(pid_episodes):
     the envs, so the pump's pressure falls below the teacher's run; the labels are the PID's,
     which calls for more flow there than on its own run (so they are not the student's -1)."""
     args, run, own = pid_episodes
-    agent = make_agent(args[4], OBS_SIZE, 1, SMALL)
+    agent = make_agent(KEY, OBS_SIZE, 1, SMALL)
     head = agent.actor[-1]
     off = eqx.tree_at(lambda a: (a.actor[-1].weight, a.actor[-1].bias), agent,
                       (jnp.zeros_like(head.weight), jnp.full_like(head.bias, -1.0)))  # fmt: skip

@@ -121,8 +121,7 @@ def collect(
     """``n_steps`` of ``num_envs`` envs, each ending episode reset (SB3's same-step reset) with
     the teacher's memory; leaves (n_steps, num_envs, ...). The teacher drives the envs, or, with
     a ``student``, the student's deterministic action does while the teacher, run on the same
-    observations, labels them (``action``): DAgger (Ross, Gordon & Bagnell 2011), so the fit
-    also sees the states its own errors lead to."""
+    observations, labels them (``action``): a DAgger round (module docstring)."""
     envs = autoreset_functions(core, num_envs, same_step=True)
     batched_act = jax.vmap(act)
     carry0s = jax.tree.map(lambda x: jnp.broadcast_to(x, (num_envs, *jnp.shape(x))), carry0)
