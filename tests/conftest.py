@@ -44,31 +44,61 @@ for _name, _value in _XLA_CACHE_SETTINGS.items():
     jax.config.update(_name, _value)
     os.environ[_name.upper()] = str(_value)
 
+# Seven tenths of the suite was XLA compiling (session 24's profile). JAX's
+# ``jax_disable_most_optimizations`` (XLA's backend optimisation level 0, no expensive LLVM
+# passes) compiles a program about a quarter faster and runs it up to three times slower
+# (session 26: the EH random episodes compile in 21.5 s instead of 27.9 s and run in 26.2 s
+# instead of 7.8 s), which pays in the many modules whose programs run briefly (Flax's tests
+# do the same). It changes no equation, only how XLA rounds (which fused products become
+# FMAs), so a physics test holds at both levels. A module marked ``xla_optimised`` compiles at
+# XLA's default level: one that replays a figure shipped from a default-level run (a replay
+# is the program that made it), or one whose programs run long enough that optimising pays.
+# Between modules (and so for the session fixtures) the level is the low one. It is exported
+# too, so that the processes a test starts compile at its level.
+_LOW_OPTIMISATION = "JAX_DISABLE_MOST_OPTIMIZATIONS"
+
+
+def _set_low_optimisation(low: bool) -> None:
+    jax.config.update("jax_disable_most_optimizations", low)
+    os.environ[_LOW_OPTIMISATION] = "1" if low else "0"
+
+
+_set_low_optimisation(True)
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _optimisation_level(request):
+    """XLA's default optimisation for a module marked ``xla_optimised``, the low one otherwise."""
+    _set_low_optimisation(request.node.get_closest_marker("xla_optimised") is None)
+    yield
+    _set_low_optimisation(True)
+
+
 # The files longest first (longest-processing-time order), each handed to whichever worker is
 # free, the short ones unlisted after them: xdist keeps the collection order
-# (--no-loadscope-reorder) and hands out whole files. Seconds of one worker, session 23's suite
-# of the code before this order on 2 cores (a file's time varies by a third between runs; the
-# order, not the figures, matters): replaying them greedily, the old order left one worker 186 s
-# longer than the other, this one 2 s.
+# (--no-loadscope-reorder) and hands out whole files. Seconds of one worker, session 26's runs
+# of this code on 2 cores, at each module's optimisation level (a file's time varies by a
+# fifth between runs; the order, not the figures, matters).
 _LONGEST_FIRST = (
-    "tests/envs/test_envs.py",  # 611, before its checker cases were cut to four
-    "tests/envs/test_reward.py",  # 479
-    "tests/test_benchmark.py",  # 431
-    "tests/test_reference_solve.py",  # 333
-    "tests/test_training.py",  # 245
-    "tests/test_excavator_circuits.py",  # 242
-    "tests/test_sweeps.py",  # 256, before Ray reused its workers
-    "tests/test_robustness.py",  # 196
-    "tests/envs/test_sb3.py",  # 136
-    "tests/test_table3.py",  # 127
-    "tests/test_continuous_rhs.py",  # 100
-    "tests/envs/test_motions.py",  # 98
-    "tests/test_open_centre_physics.py",  # 95
-    "tests/test_jax_ppo.py",  # 94
-    "tests/test_config_cli.py",  # 62
-    "tests/test_load_sensing_bench.py",  # 56
-    "tests/test_imitation.py",  # 51
-    "tests/test_controllers.py",  # 48
+    "tests/test_benchmark.py",  # 370, optimised
+    "tests/envs/test_reward.py",  # 320
+    "tests/envs/test_envs.py",  # 312
+    "tests/test_training.py",  # 295
+    "tests/test_reference_solve.py",  # 260, optimised
+    "tests/test_excavator_circuits.py",  # 230
+    "tests/test_sweeps.py",  # 165
+    "tests/test_robustness.py",  # 123, optimised
+    "tests/test_table3.py",  # 120
+    "tests/test_imitation.py",  # 90
+    "tests/envs/test_sb3.py",  # 80
+    "tests/test_jax_ppo.py",  # 75
+    "tests/test_continuous_rhs.py",  # 60
+    "tests/test_open_centre_physics.py",  # 57
+    "tests/envs/test_motions.py",  # 55
+    "tests/test_load_sensing_bench.py",  # 41
+    "tests/test_controllers.py",  # 39
+    "tests/test_tuned_constants.py",  # 27
+    "tests/test_oscillation.py",  # 26
 )
 
 

@@ -17,6 +17,10 @@ from experiments.config import BenchmarkConfig, load_config
 from experiments.report import write_report
 from tests.test_excavator_circuits import LEDGER_CLOSURE, TRACKING_MAX, TRACKING_RMS
 
+# the tuned constants', oracles' and policies' shipped figures are replayed here (at the low
+# level, an oracle near its tracking budget's edge replays 1.06e-3 of input off: session 26)
+pytestmark = pytest.mark.xla_optimised
+
 
 @pytest.fixture(scope="module")
 def benchmark():

@@ -1,5 +1,5 @@
 """Random spool (and displacement) inputs over the whole range, 1,000 episodes per machine and
-circuit in one batched, compiled run each (experiments/random_episodes.py)."""
+circuit, both machines in one batched, compiled run per circuit (experiments/random_episodes.py)."""
 
 import numpy as np
 import pytest
@@ -7,6 +7,9 @@ import pytest
 from excavator_env.circuits import CIRCUITS
 from excavator_env.params import MACHINES
 from experiments.random_episodes import random_episodes as run_random_episodes
+
+# 2,000 episodes of 2 s per circuit: the EH program runs 7.8 s optimised, 26.2 s at the low level
+pytestmark = pytest.mark.xla_optimised
 
 # Relief override at full pump flow is ~0.5 MPa (conductance 24 l/min per MPa); a spool closing
 # faster than the rate-limited PAV can open adds a transient above that.
@@ -16,26 +19,28 @@ LEDGER_CLOSURE = 0.005  # |residual| / input, as on the cycles (DESIGN.md sectio
 # the three-step port solve, closes on the one-step one; the collapse itself is issue 13's.
 
 
-CASES = [(m, c) for m in MACHINES for c in sorted(CIRCUITS)]
+@pytest.fixture(scope="module", params=sorted(CIRCUITS))
+def runs(request):
+    """machine -> its episodes on the circuit ``request.param``."""
+    return run_random_episodes(request.param)
 
 
-@pytest.fixture(scope="module", params=CASES, ids=[f"{m}-{c}" for m, c in CASES])
-def random_episodes(request):
-    return {"case": request.param, **run_random_episodes(*request.param)}
+@pytest.mark.parametrize("machine", MACHINES)
+def test_no_nan_or_inf(runs, machine):
+    assert np.all(runs[machine]["finite"])
 
 
-def test_no_nan_or_inf(random_episodes):
-    assert np.all(random_episodes["finite"])
+@pytest.mark.parametrize("machine", MACHINES)
+def test_no_pressure_below_vapour(runs, machine):
+    assert np.min(runs[machine]["low"]) >= runs[machine]["p_vapour"]
 
 
-def test_no_pressure_below_vapour(random_episodes):
-    assert np.min(random_episodes["low"]) >= random_episodes["p_vapour"]
+@pytest.mark.parametrize("machine", MACHINES)
+def test_gallery_stays_under_relief_setting(runs, machine):
+    assert np.max(runs[machine]["high"]) <= runs[machine]["relief"] + RELIEF_TOLERANCE
 
 
-def test_gallery_stays_under_relief_setting(random_episodes):
-    assert np.max(random_episodes["high"]) <= random_episodes["relief"] + RELIEF_TOLERANCE
-
-
-def test_ledger_closes_under_random_inputs(random_episodes):
-    ep = random_episodes
+@pytest.mark.parametrize("machine", MACHINES)
+def test_ledger_closes_under_random_inputs(runs, machine):
+    ep = runs[machine]
     assert np.max(np.abs(ep["residual"]) / ep["energy_in"]) < LEDGER_CLOSURE

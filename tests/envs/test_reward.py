@@ -2,7 +2,7 @@
 penalty holds, the default energy part is the input, and the weights' rules hold.
 
 Each configuration runs its episodes in one compiled, vmapped program (tracking weights x
-policies, or random episodes).
+policies, or both machines' random episodes).
 """
 
 import jax
@@ -21,6 +21,7 @@ from excavator_env.envs.core import (
 )
 from excavator_env.envs.episode import run_episode
 from excavator_env.params import MACHINES
+from experiments.batch import stack
 
 TRACKING_WEIGHTS = (0.0, 0.1, 1.0, 10.0)
 OPERATOR = slice(28, 31)  # the operator's spool commands in the observation
@@ -110,19 +111,22 @@ def test_no_degenerate_strategy_beats_following_the_cycle(returns):
                               for w in TRACKING_WEIGHTS}  # fmt: skip
 
 
-@pytest.mark.parametrize("machine", sorted(MACHINES))
 @pytest.mark.parametrize("circuit", sorted(CIRCUIT_MODES))
-def test_step_cost_stays_below_the_bound_under_random_actions(machine, circuit):
+def test_step_cost_stays_below_the_bound_under_random_actions(circuit):
     """The terminal penalty rests on a bound of one step's cost: the sum of |E_k| stays below
     STEP_ENERGY_BOUND energy scales, and the cost of every step that does not terminate below
     ``step_cost_bound``, under random actions held 0.2 s with the pump entry at its top half of
-    the time (the highest drive speed on open centre)."""
+    the time (the highest drive speed on open centre). Both machines in one program: a machine
+    enters the env only as params data (experiments.batch.stack)."""
     mode = CIRCUIT_MODES[circuit][-1]
-    env = Excavator.make(machine, circuit, "jcmas_digging", mode)
-    params = env.default_params
-    params = with_references(params, params.x_ref[:RANDOM_STEPS], params.v_ref[:RANDOM_STEPS])
+    envs = {m: Excavator.make(m, circuit, "jcmas_digging", mode) for m in sorted(MACHINES)}
+    per_machine = [
+        with_references(p, p.x_ref[:RANDOM_STEPS], p.v_ref[:RANDOM_STEPS])
+        for p in (env.default_params for env in envs.values())
+    ]
+    env = next(iter(envs.values()))
 
-    def episode(key):
+    def episode(params, key):
         k_action, k_top = jax.random.split(key)
         actions = jax.random.uniform(k_action, (RANDOM_STEPS // HOLD, env.action_size), minval=-1.0)
         if mode != "valves":
@@ -138,12 +142,14 @@ def test_step_cost_stays_below_the_bound_under_random_actions(machine, circuit):
         )
 
     keys = jax.random.split(jax.random.PRNGKey(1), N_RANDOM)
-    energy, cost = jax.jit(jax.vmap(episode))(keys)
-    bound = params.reward.step_cost_bound
-    print(f"\n{machine} {circuit}: max sum|E_k| {float(energy.max()):.2f} scales, "
-          f"max step cost {float(cost.max()):.2f} of {bound:.2f}")  # fmt: skip
-    assert float(energy.max()) < STEP_ENERGY_BOUND
-    assert float(cost.max()) < params.reward.step_cost_bound
+    batched = jax.jit(jax.vmap(jax.vmap(episode, in_axes=(None, 0)), in_axes=(0, None)))
+    energy, cost = jax.device_get(batched(stack(per_machine), keys))
+    for k, (machine, params) in enumerate(zip(envs, per_machine, strict=True)):
+        bound = float(params.reward.step_cost_bound)
+        print(f"\n{machine} {circuit}: max sum|E_k| {energy[k].max():.2f} scales, "
+              f"max step cost {cost[k].max():.2f} of {bound:.2f}")  # fmt: skip
+        assert energy[k].max() < STEP_ENERGY_BOUND, machine
+        assert cost[k].max() < bound, machine
 
 
 def test_the_default_energy_part_is_the_input_split_by_category():
