@@ -19,7 +19,7 @@ from excavator_env.cycles.jcmas import inverse_kinematics
 from excavator_env.rollout import as_float64, reference_cycle
 from tests.conftest import CONTROL_DT, DEFAULT_SUBSTEPS, assert_ledgers_agree
 
-# the adaptive solve's tens of thousands of steps: 245 s optimised, 262 s at the low level
+# the adaptive float64 solve runs long: the module took 245 s optimised, 262 s at the low level
 pytestmark = pytest.mark.xla_optimised
 
 # digging only, the cycle issue 13 names for every circuit's reference (levelling is held by

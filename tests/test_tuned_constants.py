@@ -53,13 +53,12 @@ def test_every_tuned_value_is_the_best_of_its_family_within_the_budget(shipped):
             assert [e["key"] for e in entry["settings"]] == [s.key for s in settings], name
             for setting, item in zip(settings, entry["settings"], strict=True):
                 span = setting.range_of(machine_name)
-                # within the range or on an end (FLOOR_RTOL): an end recomputed here can differ
-                # from the tuning's in its last digits (the gain scale's upper end is a float64
-                # gain margin: 3e-13 of it between the tuning's host and session 26's)
-                low, high = span.lower * (1 - FLOOR_RTOL), span.upper * (1 + FLOOR_RTOL)
-                assert low <= item["value"] <= high, (name, setting.key)
                 at = [end for end, bound in (("lower", span.lower), ("upper", span.upper))
                       if item["value"] == pytest.approx(bound, rel=FLOOR_RTOL)]  # fmt: skip
+                # within the range or on an end: an end recomputed here can differ from the
+                # tuning's in its last digits (the gain scale's upper end is a float64 gain
+                # margin: 3e-13 of it between the tuning's host and session 26's)
+                assert at or span.lower <= item["value"] <= span.upper, (name, setting.key)
                 assert item["on_bound"] == (at[0] if at else None), (name, setting.key)
             assert entry["value"] == entry["settings"][0]["value"], name
             assert entry["on_floor"] == (entry["settings"][0]["on_bound"] == "lower"), name

@@ -119,12 +119,13 @@ def test_step_cost_stays_below_the_bound_under_random_actions(circuit):
     the time (the highest drive speed on open centre). Both machines in one program: a machine
     enters the env only as params data (experiments.batch.stack)."""
     mode = CIRCUIT_MODES[circuit][-1]
-    envs = {m: Excavator.make(m, circuit, "jcmas_digging", mode) for m in sorted(MACHINES)}
-    per_machine = [
-        with_references(p, p.x_ref[:RANDOM_STEPS], p.v_ref[:RANDOM_STEPS])
-        for p in (env.default_params for env in envs.values())
-    ]
-    env = next(iter(envs.values()))
+    machines = sorted(MACHINES)
+    env, *_ = envs = [Excavator.make(m, circuit, "jcmas_digging", mode) for m in machines]
+
+    def cut(params):
+        return with_references(params, params.x_ref[:RANDOM_STEPS], params.v_ref[:RANDOM_STEPS])
+
+    per_machine = [cut(e.default_params) for e in envs]
 
     def episode(params, key):
         k_action, k_top = jax.random.split(key)
@@ -144,7 +145,7 @@ def test_step_cost_stays_below_the_bound_under_random_actions(circuit):
     keys = jax.random.split(jax.random.PRNGKey(1), N_RANDOM)
     batched = jax.jit(jax.vmap(jax.vmap(episode, in_axes=(None, 0)), in_axes=(0, None)))
     energy, cost = jax.device_get(batched(stack(per_machine), keys))
-    for k, (machine, params) in enumerate(zip(envs, per_machine, strict=True)):
+    for k, (machine, params) in enumerate(zip(machines, per_machine, strict=True)):
         bound = float(params.reward.step_cost_bound)
         print(f"\n{machine} {circuit}: max sum|E_k| {energy[k].max():.2f} scales, "
               f"max step cost {cost[k].max():.2f} of {bound:.2f}")  # fmt: skip
