@@ -1,7 +1,7 @@
 """Find the oracles (baselines/oracle.py) by CMA-ES and write ``baselines/oracles.json``.
 
     python experiments/oracles.py --out baselines/oracles.json            # every oracle
-    python experiments/oracles.py --only oracle_pump/jcb_micro/jcmas_digging --generations 40
+    python experiments/oracles.py --only oracle_pump/jcb_micro/jcmas_digging --generations 80
 
 Per oracle x machine x cycle, the searches run side by side, one compiled program evaluating
 all their candidates at once (a vmap of the env's own episode): CMA-ES (``cma``, bounds [0, 1]
@@ -56,7 +56,9 @@ SIGMA_RANDOM = 0.3  # [-] from a random schedule
 PUMP_REFINE = 0.2  # [-] of the step size on the pump knots from the pump oracle's schedule
 STARTS = ("baseline", "tuned", "random")
 POPSIZE = 64  # [-] per start: a batch of 192-256 episodes, where this CPU's throughput levels off
-GENERATIONS = 30  # [-] at most
+# [-] at most: at 30, `oracle_pump` on jcb_micro digging (13.96 kJ) was above a learned policy
+# (13.93 kJ, session 27); at 60 it found 13.35 kJ, still improving
+GENERATIONS = 60
 PATIENCE = 8  # [-] generations without PROGRESS end a search
 PROGRESS = 2e-3  # [-] relative fall of the best input that counts as progress
 

@@ -9,6 +9,7 @@ algorithm:
   - 64
   - 64
   imitate:
+    dagger_rounds: 0
     epochs: 20
     n_steps: 600
     num_envs: 256
@@ -42,7 +43,7 @@ env:
     start_offset: 700
     temperature_range: 10.0
   reward:
-    tracking: 1.0
+    tracking: 0.3
     weights: {}
 train:
   eval_every: 524288

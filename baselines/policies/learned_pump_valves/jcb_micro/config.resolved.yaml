@@ -9,6 +9,7 @@ algorithm:
   - 64
   - 64
   imitate:
+    dagger_rounds: 0
     epochs: 20
     n_steps: 600
     num_envs: 256
@@ -48,4 +49,4 @@ train:
   eval_every: 524288
   num_envs: 1024
   seed: 0
-  total_steps: 6291456
+  total_steps: 12058624

@@ -9,7 +9,9 @@ env:
   cycle: jcmas_digging
   action_mode: pump
   integrator: {control_dt: 0.02, sim_dt: 0.002}
-  reward: {weights: {}, tracking: 1.0}   # minus the input energy, DESIGN.md's tracking term
+  # 0.3 x DESIGN.md's tracking term (session 27), as casoli_9t's: at 1.0 the policy tracked at
+  # 1.01 % RMS, half the budget, at 15.63 kJ; at 0.3 its best within it is 13.93 kJ at 1.94 %
+  reward: {weights: {}, tracking: 0.3}
   randomisation:
     start_offset: 700       # [control steps] of the cycle's ~800: every batch sees every phase
     start_noise: 0.0

@@ -34,7 +34,7 @@ algorithm:
   # warm start: the PID's law, the operator's spools
   imitate: {teacher: pump_margin_pid, num_envs: 256, n_steps: 600, epochs: 20}
 train:
-  total_steps: 6291456  # 12 evaluation periods
+  total_steps: 12058624  # 23 evaluation periods, as jcb_micro's (session 27)
   seed: 0
   num_envs: 1024
   eval_every: 524288   # [env steps] evaluation, TensorBoard and checkpoint cadence
