@@ -34,7 +34,9 @@ algorithm:
   # warm start: the PID's law, the operator's spools
   imitate: {teacher: pump_margin_pid, num_envs: 256, n_steps: 600, epochs: 20}
 train:
-  total_steps: 12058624  # 23 evaluation periods, as jcb_micro's (session 27)
+  # 23 evaluation periods, as jcb_micro's (session 27): at 6.3 M steps the best within the budget
+  # was 112.33 kJ; at 12.1 M, the last evaluation, 105.11 kJ at 0.51 % RMS
+  total_steps: 12058624
   seed: 0
   num_envs: 1024
   eval_every: 524288   # [env steps] evaluation, TensorBoard and checkpoint cadence

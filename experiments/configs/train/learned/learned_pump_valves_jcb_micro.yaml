@@ -37,8 +37,8 @@ algorithm:
   imitate: {teacher: pump_margin_pid, num_envs: 256, n_steps: 600, epochs: 20}
 train:
   # 23 evaluation periods (session 27): at 6.3 M steps, session 15's length, the input was still
-  # falling (14.98 kJ at 0.6 % RMS); the best within the budget came at the 23rd, 13.48 kJ at
-  # 1.75 %, and the 24th left the budget (2.08 %)
+  # falling (14.98 kJ at 0.6 % RMS on session 27's host); the best within the budget came at the
+  # 23rd, 13.48 kJ at 1.75 %, and the 24th left the budget (2.08 %)
   total_steps: 12058624
   seed: 0
   num_envs: 1024
