@@ -5,8 +5,9 @@
 For each learned strategy, machine and cycle: its input and tracking, each tuned constant on its
 channel (input, tracking, the learned row's difference), its oracle, the share of the oracle's
 saving over the tuned constant that the policy captures (scored where that saving is at least
-:data:`SCORED_SAVING`), and whether each target holds; then each oracle's search (the best of
-each start, their spread). Printed as Markdown (docs/learning.md).
+:data:`SCORED_SAVING`), and whether each target holds, or lies beyond the oracle (the best the
+search found within the budget misses it too); then each oracle's search (the best of each
+start, their spread). Printed as Markdown (docs/learning.md).
 """
 
 from __future__ import annotations
@@ -35,17 +36,29 @@ def _tracking(r: dict) -> str:
     return f"{100 * t['rms_share_of_stroke']:.2f} / {100 * t['max_share_of_stroke']:.2f}"
 
 
-def target_met(learned: dict, tuned: dict, cycle: str) -> bool:
-    """Issue 14's target of a learned row against one tuned constant: on the training cycle at
-    least 5 % lower (or equal, within :data:`FLOOR_RTOL`, where the tuned value sits on its
-    range's floor), on the held-out one not above it; the learned row within the budget."""
-    if not learned["within_tracking_budget"]:
-        return False
-    ratio = learned["energy_J"]["input"] / tuned["energy_J"]["input"]
+def meets_energy_target(row: dict, tuned: dict, cycle: str) -> bool:
+    """Whether ``row``'s input meets issue 14's energy target against one tuned constant: on the
+    training cycle at least 5 % lower (or equal, within :data:`FLOOR_RTOL`, where the tuned
+    value sits on its range's floor), on the held-out one not above it."""
+    ratio = row["energy_J"]["input"] / tuned["energy_J"]["input"]
     if cycle != TUNED_ON:
         return ratio <= 1.0 + FLOOR_RTOL
     on_floor = tuned.get("tuned", {}).get("on_floor", False)
     return ratio <= 1.0 - TARGET_SAVING or (on_floor and ratio <= 1.0 + FLOOR_RTOL)
+
+
+def target_status(learned: dict, tuned: dict, oracle: dict | None, cycle: str) -> str:
+    """Issue 14's target of a learned row against one tuned constant: ``"yes"`` where the row
+    is within the budget and meets :func:`meets_energy_target`; where it does not and the
+    oracle, within the budget by construction, misses the energy target too, the oracle's input
+    (``"beyond the oracle (... kJ)"``: what the search found is an upper bound on the hardware's
+    best, so this says the target is out of the search's reach, the issue's deliverable for such
+    a row); ``"no"`` otherwise."""
+    if learned["within_tracking_budget"] and meets_energy_target(learned, tuned, cycle):
+        return "yes"
+    if oracle is not None and not meets_energy_target(oracle, tuned, cycle):
+        return f"beyond the oracle ({oracle['energy_J']['input'] / 1e3:.2f} kJ)"
+    return "no"
 
 
 def oracle_capture(learned: dict, tuned: dict, oracle: dict | None, cycle: str) -> tuple[str, str]:
@@ -57,7 +70,8 @@ def oracle_capture(learned: dict, tuned: dict, oracle: dict | None, cycle: str) 
     e_l, e_t = learned["energy_J"]["input"], tuned["energy_J"]["input"]
     saving = e_t - oracle["energy_J"]["input"]
     if saving < SCORED_SAVING * e_t:
-        return f"oracle {100 * saving / e_t:.1f} % below", "not scored"
+        side = "below" if saving >= 0.0 else "above"
+        return f"oracle {100 * abs(saving) / e_t:.1f} % {side}", "not scored"
     share = (e_t - e_l) / saving
     if cycle != TUNED_ON:
         return f"{100 * share:.0f} %", "reported"
@@ -88,7 +102,7 @@ def comparison_rows(records: list[dict]) -> list[list[str]]:
                         _tracking(tuned), f"{100 * (e_l / e_t - 1.0):+.1f} %",
                         "-" if oracle is None else f"{oracle['energy_J']['input'] / 1e3:.2f}",
                         "-" if oracle is None else _tracking(oracle), captured,
-                        "yes" if target_met(learned, tuned, cycle) else "no", oracle_met,
+                        target_status(learned, tuned, oracle, cycle), oracle_met,
                     ])  # fmt: skip
     return rows
 
