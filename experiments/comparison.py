@@ -50,13 +50,14 @@ def meets_energy_target(row: dict, tuned: dict, cycle: str) -> bool:
 def target_status(learned: dict, tuned: dict, oracle: dict | None, cycle: str) -> str:
     """Issue 14's target of a learned row against one tuned constant: ``"yes"`` where the row
     is within the budget and meets :func:`meets_energy_target`; where it does not and the
-    oracle, within the budget by construction, misses the energy target too, the oracle's input
+    oracle, within the budget (by construction; checked), misses the energy target too, its input
     (``"beyond the oracle (... kJ)"``: what the search found is an upper bound on the hardware's
     best, so this says the target is out of the search's reach, the issue's deliverable for such
     a row); ``"no"`` otherwise."""
     if learned["within_tracking_budget"] and meets_energy_target(learned, tuned, cycle):
         return "yes"
-    if oracle is not None and not meets_energy_target(oracle, tuned, cycle):
+    reached = oracle and oracle["within_tracking_budget"]
+    if reached and not meets_energy_target(oracle, tuned, cycle):
         return f"beyond the oracle ({oracle['energy_J']['input'] / 1e3:.2f} kJ)"
     return "no"
 

@@ -37,6 +37,8 @@ def test_a_target_the_oracle_misses_is_beyond_it_and_says_its_input():
     assert target_status(_record(97.0), _record(100.0), _record(96.0), TUNED_ON).startswith(
         "beyond"
     )  # fmt: skip
+    outside = _record(17.19, within=False)  # an oracle outside the budget proves nothing
+    assert target_status(_record(12.86, within=False), tuned, outside, HELD_OUT) == "no"
 
 
 def test_the_captured_share_is_scored_where_the_oracle_saves_two_percent():
