@@ -21,6 +21,7 @@ speed drifts by 10-25 % over minutes, and interleaving keeps that drift out of t
 
 import argparse
 import json
+import os
 import platform
 import statistics
 import time
@@ -29,6 +30,7 @@ from collections.abc import Callable
 import gymnasium as gym
 import jax
 import numpy as np
+from jax import numpy as jnp
 
 from excavator_env.envs.core import DEFAULT_CONTROL_DT, DEFAULT_SIM_DT, Excavator, default_params
 from excavator_env.envs.gym_env import single_functions
@@ -93,7 +95,7 @@ def paths() -> dict[str, Callable[[], float]]:
         np.asarray(packed)
 
     _, state = core.reset(key, params)
-    scanned = jax.numpy.asarray(rng.uniform(-1, 1, (SCANNED, 3)), jax.numpy.float32)
+    scanned = jnp.asarray(rng.uniform(-1, 1, (SCANNED, 3)), jnp.float32)
 
     def flat_scan(s, b, acts):
         return jax.lax.scan(lambda c, a: functions.step(c, a, b), s, acts)
@@ -141,8 +143,7 @@ def main() -> None:
         "action_mode": MODE,
         "control_dt": DEFAULT_CONTROL_DT,
         "sim_dt": DEFAULT_SIM_DT,
-        "cpu": f"{platform.processor() or platform.machine()}, "
-        f"{__import__('os').cpu_count()} cores",
+        "cpu": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
         "rounds": ROUNDS,
         "calls_per_round": CALLS,
         "scanned_steps_per_round": SCANNED,

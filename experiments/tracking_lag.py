@@ -16,12 +16,12 @@ import argparse
 import numpy as np
 
 from baselines import STRATEGIES
+from baselines.tuned import MPA
 from excavator_env.envs.core import JOINTS
 from experiments.config import RunConfig
 from experiments.simulate import run_simulation
 
 LAG = 0.02  # [m] a stroke error this large counts as falling behind (jcb_micro: ~4 % of stroke)
-MPA = 1.0e6  # [Pa]
 
 
 def _mean_over(values: np.ndarray, steps: np.ndarray) -> float:
