@@ -12,9 +12,12 @@ cycle's first control step to its last, per channel.
 
 - ``oracle_pump`` (``electro_hydraulic``, ``pump`` mode): the displacement fraction.
 - ``oracle_pump_valves`` (``electro_hydraulic``, ``pump_valves``): the displacement fraction,
-  and per section a gain ``g`` on the operator's spool command, ``spool = op (1 + g)`` (clipped
-  to the spool's travel). Opening wider than the operator asks opens the meter-out edge too,
-  and the pump's flow meters the motion: the mechanism by which the valve channel saves.
+  and per section a multiplier on the operator's spool command, ``spool = op R^(2 u - 1)``
+  for a knot value ``u`` (clipped to the spool's travel; ``u = 1/2`` is the operator's own
+  command, ``R`` is :data:`SPOOL_GAIN_RANGE`). Opening wider than the operator asks opens the
+  meter-out edge too, and the pump's flow meters the motion: the mechanism by which the valve
+  channel saves; closing one section below the operator's command shifts a short pump's flow
+  to the others, which the learned policies do too.
 - ``oracle_drive_speed`` (``open_centre``, ``pump``): the drive speed's fraction of its range.
 
 The search is open loop in the pump entry (the operator still closes the loop on the spools),
@@ -38,9 +41,13 @@ from excavator_env.envs.episode import Act, run_episode
 from excavator_env.fingerprint import code_fingerprint
 
 ORACLE_FILE = Path(__file__).parent / "oracles.json"
-ORACLE_SCHEMA = "excavator-gym/oracles/v1"
+ORACLE_SCHEMA = "excavator-gym/oracles/v2"  # v2: spool multipliers R^(2u-1), not 1 + u
 PUMP_KNOTS = 24  # [-] 0.68 s apart on a 15.8 s cycle: the cycle's phases last 1-3 s
-GAIN_KNOTS = 8  # [-] per section: the spool gains follow the phases only
+GAIN_KNOTS = 12  # [-] per section, 1.4 s apart: the spool gains follow the phases only
+# [-] the multiplier spans [1/R, R]: the learned pump-valve policy on casoli_9t digging runs
+# its spools at 0.1-5 times the operator's command (10th-90th percentile, session 29)
+SPOOL_GAIN_RANGE = 4.0
+OPERATOR_GAIN_KNOT = 0.5  # [-] the knot value of the multiplier 1: the operator's own command
 ORACLE_METHOD = ("CMA-ES (cma) over the knots from the baseline's schedule, the tuned "
                  "constant's and a random one, with the valves also the pump oracle's")  # fmt: skip
 SCHEDULE_KNOTS = {"pump": (PUMP_KNOTS,), "pump_valves": (PUMP_KNOTS, *(3 * (GAIN_KNOTS,)))}
@@ -77,7 +84,8 @@ def controller(core: Excavator, table: Array) -> tuple[Act, Any]:
         pump = 2.0 * row[:1] - 1.0
         if core.action_mode == "pump":
             return pump, step + 1
-        spool = jnp.clip(obs[OBS_OPERATOR_SPOOL] * (1.0 + row[1:]), -1.0, 1.0)
+        gain = SPOOL_GAIN_RANGE ** (2.0 * row[1:] - 1.0)
+        spool = jnp.clip(obs[OBS_OPERATOR_SPOOL] * gain, -1.0, 1.0)
         return jnp.concatenate([pump, spool]), step + 1
 
     return act, jnp.asarray(0, jnp.int32)

@@ -74,10 +74,11 @@ def oracle_capture(learned: dict, tuned: dict, oracle: dict | None, cycle: str) 
         side = "below" if saving >= 0.0 else "above"
         return f"oracle {100 * abs(saving) / e_t:.1f} % {side}", "not scored"
     share = (e_t - e_l) / saving
+    captured = f"{100 * share:.1f} %"  # one decimal: a share a hair under the target reads as such
     if cycle != TUNED_ON:
-        return f"{100 * share:.0f} %", "reported"
+        return captured, "reported"
     met = learned["within_tracking_budget"] and share >= CAPTURED
-    return f"{100 * share:.0f} %", "yes" if met else "no"
+    return captured, "yes" if met else "no"
 
 
 def comparison_rows(records: list[dict]) -> list[list[str]]:

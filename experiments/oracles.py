@@ -29,6 +29,7 @@ from jax import numpy as jnp
 
 from baselines import ORACLES, STRATEGIES
 from baselines.oracle import (
+    OPERATOR_GAIN_KNOT,
     ORACLE_FILE,
     ORACLE_METHOD,
     ORACLE_SCHEMA,
@@ -103,7 +104,7 @@ def feasible(score: dict[str, np.ndarray]) -> np.ndarray:
 
 def _law_knots(strategy: str, machine: str, cycle: str, mode: str) -> tuple[np.ndarray, float]:
     """A law's commands as a start: its displacement trace (or constant drive speed's
-    fraction) sampled at the knots, the spool gains 0; and its input energy [J]."""
+    fraction) sampled at the knots, the spools the operator's; and its input energy [J]."""
     config = RunConfig(machine={"name": machine}, strategy=strategy, cycle=cycle)
     run = run_simulation(config)
     n_pump = SCHEDULE_KNOTS[mode][0]
@@ -115,7 +116,7 @@ def _law_knots(strategy: str, machine: str, cycle: str, mode: str) -> tuple[np.n
         # least squares of the trace onto the schedule's weights: its best piecewise-linear fit
         w = interpolation(len(run.series["alpha"]), n_pump)
         pump = np.linalg.lstsq(w, run.series["alpha"], rcond=None)[0]
-    gains = np.zeros(sum(SCHEDULE_KNOTS[mode][1:]))
+    gains = np.full(sum(SCHEDULE_KNOTS[mode][1:]), OPERATOR_GAIN_KNOT)
     return np.clip(np.concatenate([pump, gains]), 0.0, 1.0), run.ledger["input"]
 
 
@@ -149,7 +150,8 @@ def search(oracle: str, machine: str, cycle: str, generations: int, popsize: int
         if pump_oracle is None:
             raise ValueError(f"{oracle}/{machine}/{cycle}: starts from oracle_pump's schedule; "
                              "find that first")  # fmt: skip
-        x_pump = np.concatenate([pump_oracle["knots"], np.zeros(x_base.size - PUMP_KNOTS)])
+        gains = np.full(x_base.size - PUMP_KNOTS, OPERATOR_GAIN_KNOT)
+        x_pump = np.concatenate([pump_oracle["knots"], gains])
         # a converged pump schedule sits on the budget's edge: refine it, explore the gains
         stds = np.concatenate([np.full(PUMP_KNOTS, PUMP_REFINE), np.ones(x_base.size - PUMP_KNOTS)])
         starts["oracle_pump"] = (x_pump, SIGMA_FROM_LAW, stds)
@@ -230,8 +232,9 @@ def main(argv: list[str] | None = None) -> None:
     except FileNotFoundError:
         data = {"schema": ORACLE_SCHEMA, "oracles": {}}
     fingerprint = code_fingerprint()
-    if data.get("code_fingerprint", fingerprint) != fingerprint:
-        data["oracles"] = {}  # found on another plant: none of them holds
+    if (data.get("code_fingerprint", fingerprint) != fingerprint
+            or data.get("schema", ORACLE_SCHEMA) != ORACLE_SCHEMA):  # fmt: skip
+        data["oracles"] = {}  # found on another plant or in another family: none of them holds
     data.update(schema=ORACLE_SCHEMA, code_fingerprint=fingerprint, control_dt=CONTROL_DT,
                 sim_dt=SIM_DT, budget=TRACKING_BUDGET._asdict(), penalty=PENALTY,
                 method=ORACLE_METHOD)  # fmt: skip

@@ -43,9 +43,10 @@ def test_a_target_the_oracle_misses_is_beyond_it_and_says_its_input():
 
 def test_the_captured_share_is_scored_where_the_oracle_saves_two_percent():
     tuned, oracle = _record(100.0), _record(80.0)
-    assert oracle_capture(_record(86.0), tuned, oracle, TUNED_ON) == ("70 %", "yes")
-    assert oracle_capture(_record(87.0), tuned, oracle, TUNED_ON) == ("65 %", "no")
-    assert oracle_capture(_record(86.0), tuned, oracle, HELD_OUT) == ("70 %", "reported")
+    assert oracle_capture(_record(86.0), tuned, oracle, TUNED_ON) == ("70.0 %", "yes")
+    assert oracle_capture(_record(87.0), tuned, oracle, TUNED_ON) == ("65.0 %", "no")
+    assert oracle_capture(_record(86.1), tuned, oracle, TUNED_ON) == ("69.5 %", "no")  # not "70 %"
+    assert oracle_capture(_record(86.0), tuned, oracle, HELD_OUT) == ("70.0 %", "reported")
     assert oracle_capture(_record(99.0), tuned, _record(99.0), TUNED_ON) == (
         "oracle 1.0 % below", "not scored"
     )  # fmt: skip

@@ -7,8 +7,10 @@ from jax import numpy as jnp
 
 from baselines import ORACLES, STRATEGIES
 from baselines.oracle import (
+    OPERATOR_GAIN_KNOT,
     ORACLE_FILE,
     SCHEDULE_KNOTS,
+    SPOOL_GAIN_RANGE,
     controller,
     interpolation,
     load_oracle,
@@ -38,12 +40,19 @@ def test_the_controller_maps_the_schedule_onto_the_action():
     n = 50
     core = Excavator.make("jcb_micro", "electro_hydraulic", "jcmas_digging", "pump_valves")
     knots = jnp.concatenate([jnp.full(SCHEDULE_KNOTS["pump"][0], 0.25),
-                             jnp.full(sum(SCHEDULE_KNOTS["pump_valves"][1:]), 0.5)])  # fmt: skip
+                             jnp.full(sum(SCHEDULE_KNOTS["pump_valves"][1:]), 0.75)])  # fmt: skip
     act, step = controller(core, schedule_table("pump_valves", n, knots))
     obs = jnp.zeros(OBS_SIZE).at[OBS_OPERATOR_SPOOL].set(jnp.array([0.4, -0.2, 0.9]))
     action, step = act(step, obs)
     assert int(step) == 1
-    np.testing.assert_allclose(action, [-0.5, 0.6, -0.3, 1.0], atol=EXACT)  # 0.9 x 1.5 clipped
+    # knot 0.75: a multiplier of R^(1/2) on the operator's command, clipped to the travel
+    spools = np.clip(np.array([0.4, -0.2, 0.9]) * SPOOL_GAIN_RANGE**0.5, -1.0, 1.0)
+    np.testing.assert_allclose(action, [-0.5, *spools], atol=EXACT)
+    # the neutral knot replays the operator's own command
+    knots = knots.at[SCHEDULE_KNOTS["pump"][0] :].set(OPERATOR_GAIN_KNOT)
+    act, step = controller(core, schedule_table("pump_valves", n, knots))
+    action, _ = act(step, obs)
+    np.testing.assert_allclose(action[1:], obs[OBS_OPERATOR_SPOOL], atol=EXACT)
 
 
 @pytest.mark.parametrize("oracle", ORACLES)
@@ -107,3 +116,15 @@ def test_an_oracle_found_on_another_plant_is_not_replayed(monkeypatch):
     _shipped_with(monkeypatch, lambda data: data.update(code_fingerprint="0" * 16))
     with pytest.raises(ValueError, match="code_fingerprint: found on plant code '0000"):
         check_conditions(0.02, 0.002, {})
+
+
+def test_an_oracle_file_of_another_family_is_refused(monkeypatch, tmp_path):
+    import json
+
+    import baselines.oracle as module
+
+    old = tmp_path / "oracles.json"  # v1 stored spool gains 1 + u, which v2 would misread
+    old.write_text(json.dumps({"schema": "excavator-gym/oracles/v1", "oracles": {}}))
+    monkeypatch.setattr(module, "ORACLE_FILE", old)
+    with pytest.raises(ValueError, match="schema 'excavator-gym/oracles/v1', not"):
+        module._shipped.__wrapped__()

@@ -29,7 +29,8 @@ def run_episode(
 
     Returns a dict of arrays with a leading ``n_steps`` axis (the cycle's control steps):
     ``reward``, ``terminated``, ``truncated``, ``alive`` (the step was taken: it is before or at
-    the episode's end), the applied ``spool_cmd`` (3,), the drive ``speed`` [rad/s],
+    the episode's end), the applied ``spool_cmd`` (3,), the operator's ``operator_spool`` (3,)
+    it was observed beside, the drive ``speed`` [rad/s],
     ``ledger_step`` and ``reward_terms``
     (dicts), and the circuit's outputs after the step (``x``, ``p_pump``, ...; SI, absolute
     pressures); and ``return`` (), the episode's undiscounted return.
@@ -44,6 +45,7 @@ def run_episode(
         record = {
             **env.circuit.outputs(episode_machine(params, state), state.plant),
             "spool_cmd": spool,
+            "operator_spool": state.operator_spool,
             "speed": state.plant.speed,
             "reward": reward,
             "terminated": terminated,

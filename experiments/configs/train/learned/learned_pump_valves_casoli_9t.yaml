@@ -9,7 +9,9 @@ env:
   cycle: jcmas_digging
   action_mode: pump_valves
   integrator: {control_dt: 0.02, sim_dt: 0.002}
-  reward: {weights: {}, tracking: 1.0}   # minus the input energy, DESIGN.md's tracking term
+  # 0.3 x DESIGN.md's tracking term (session 28): at 1.0 the policy tracked at 0.51 % RMS, a
+  # quarter of the budget, at 105.11 kJ; at 0.3 its best within it is 94.89 kJ at 1.31 %
+  reward: {weights: {}, tracking: 0.3}
   randomisation:
     start_offset: 700       # [control steps] of the cycle's ~800: every batch sees every phase
     start_noise: 0.0
