@@ -58,8 +58,9 @@ PUMP_REFINE = 0.2  # [-] of the step size on the pump knots from the pump oracle
 STARTS = ("baseline", "tuned", "random")
 POPSIZE = 64  # [-] per start: a batch of 192-256 episodes, where this CPU's throughput levels off
 # [-] at most: at 30, `oracle_pump` on jcb_micro digging (13.96 kJ) was above a learned policy
-# (13.93 kJ, session 27); at 60 it found 13.34 kJ, still improving
-GENERATIONS = 60
+# (13.93 kJ, session 27); at 60 it found 13.34 kJ, still improving; at 60 `oracle_pump_valves`
+# on casoli_9t digging found 82.35 kJ, at 120 79.64 kJ, still improving (session 29)
+GENERATIONS = 120
 PATIENCE = 8  # [-] generations without PROGRESS end a search
 PROGRESS = 2e-3  # [-] relative fall of the best input that counts as progress
 
