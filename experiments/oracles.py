@@ -151,8 +151,8 @@ def search(oracle: str, machine: str, cycle: str, generations: int, popsize: int
         if pump_oracle is None:
             raise ValueError(f"{oracle}/{machine}/{cycle}: starts from oracle_pump's schedule; "
                              "find that first")  # fmt: skip
-        gains = np.full(x_base.size - PUMP_KNOTS, OPERATOR_GAIN_KNOT)
-        x_pump = np.concatenate([pump_oracle["knots"], gains])
+        # the spools the operator's, as in every law's start
+        x_pump = np.concatenate([pump_oracle["knots"], x_base[PUMP_KNOTS:]])
         # a converged pump schedule sits on the budget's edge: refine it, explore the gains
         stds = np.concatenate([np.full(PUMP_KNOTS, PUMP_REFINE), np.ones(x_base.size - PUMP_KNOTS)])
         starts["oracle_pump"] = (x_pump, SIGMA_FROM_LAW, stds)

@@ -20,20 +20,20 @@ import numpy as np
 from baselines import STRATEGIES
 from excavator_env.envs.core import JOINTS
 from experiments.config import RunConfig
-from experiments.evaluate import run_in_env
+from experiments.simulate import run_simulation
 
 MOVING = 0.05  # [-] of the spool's travel: below this the operator holds the section
 SAME = 0.02  # [-] a multiplier within this of 1 counts as the operator's own command
 PERCENTILES = (10, 50, 90)
+# the strategies that set the spools beside the operator's observed command
+SPOOL_STRATEGIES = [name for name, s in STRATEGIES.items() if s.action_mode == "pump_valves"]
 
 
 def gain_rows(machine: str, cycle: str, strategy: str) -> list[dict]:
     """Per section of ``strategy``'s run: the multiplier's :data:`PERCENTILES` [-] and the
     shares of the moving steps below and above the operator's command [-]."""
-    config = RunConfig.model_validate({"machine": {"name": machine}, "cycle": cycle,
-                                       "circuit": STRATEGIES[strategy].circuit,
-                                       "strategy": strategy})  # fmt: skip
-    series = run_in_env([config])[0].series
+    config = RunConfig(machine={"name": machine}, strategy=strategy, cycle=cycle)
+    series = run_simulation(config).series
     rows = []
     for i, joint in enumerate(JOINTS):
         operator = series["operator_spool"][:, i]
@@ -51,7 +51,7 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--machine", default="casoli_9t")
     parser.add_argument("--cycle", default="jcmas_digging")
-    parser.add_argument("--strategies", nargs="+",
+    parser.add_argument("--strategies", nargs="+", choices=SPOOL_STRATEGIES,
                         default=["learned_pump_valves", "oracle_pump_valves"])  # fmt: skip
     args = parser.parse_args(argv)
     print(f"{args.machine} {args.cycle}: spool over the operator's command where it moves")

@@ -15,7 +15,6 @@ import argparse
 
 import numpy as np
 
-from baselines import STRATEGIES
 from baselines.tuned import MPA
 from excavator_env.envs.core import JOINTS
 from experiments.config import RunConfig
@@ -31,9 +30,7 @@ def _mean_over(values: np.ndarray, steps: np.ndarray) -> float:
 def lag_rows(machine: str, cycle: str, strategy: str) -> list[dict]:
     """Per actuator of ``strategy``'s run: seconds behind by more than :data:`LAG`, and over
     them the mean |spool command| [-], displacement fraction [-] and margin [MPa]."""
-    config = RunConfig.model_validate({"machine": {"name": machine}, "cycle": cycle,
-                                       "circuit": STRATEGIES[strategy].circuit,
-                                       "strategy": strategy})  # fmt: skip
+    config = RunConfig(machine={"name": machine}, strategy=strategy, cycle=cycle)
     run = run_simulation(config)
     s, dt = run.series, config.integrator.control_dt
     behind = np.abs(s["x"] - run.x_ref) > LAG
