@@ -43,7 +43,7 @@ env:
     start_offset: 700
     temperature_range: 10.0
   reward:
-    tracking: 2.0
+    tracking: 1.5
     weights: {}
 train:
   eval_every: 524288

@@ -9,9 +9,10 @@ env:
   cycle: jcmas_digging
   action_mode: pump_valves
   integrator: {control_dt: 0.02, sim_dt: 0.002}
-  # 2 x DESIGN.md's tracking term: at 1.0 the spools let the policy trade tracking for input
-  # until it left the budget after 1.6 M steps (15.5 kJ at 2.01 % RMS)
-  reward: {weights: {}, tracking: 2.0}
+  # 1.5 x DESIGN.md's tracking term (session 30): at 1.0 the spools let the policy trade
+  # tracking for input until it left the budget after 1.6 M steps (15.5 kJ at 2.01 % RMS); at 2
+  # its best within it was 13.48 kJ at 1.75 %, at 1.5 13.14 kJ at 1.76 % (11.0 M steps)
+  reward: {weights: {}, tracking: 1.5}
   randomisation:
     start_offset: 700       # [control steps] of the cycle's ~800: every batch sees every phase
     start_noise: 0.0
