@@ -11,7 +11,7 @@ env:
   integrator: {control_dt: 0.02, sim_dt: 0.002}
   # 0.2 x DESIGN.md's tracking term (session 30): at 1.0 the policy tracked at 0.51 % RMS, a
   # quarter of the budget, at 105.11 kJ; at 0.3 its best within it was 94.89 kJ at 1.31 %, at
-  # 0.2 91.14 kJ at 1.89 %; at 0.15 most evaluations left the budget
+  # 0.2 91.14 kJ at 1.88 %; at 0.15 most evaluations left the budget
   reward: {weights: {}, tracking: 0.2}
   randomisation:
     start_offset: 700       # [control steps] of the cycle's ~800: every batch sees every phase
