@@ -5,9 +5,10 @@ SHA-256), TensorBoard events under ``DIR/tb/`` (losses, episode return, and each
 input energy, shares and tracking), the checkpoint ``DIR/checkpoint/`` (:mod:`controllers.policy`)
 and ``DIR/eval.json``: the deterministic full-cycle episode of the final policy
 (:mod:`experiments.evaluate`); ``DIR/best/``, the evaluated checkpoint of least input within the
-tracking budget, with its ``eval.json``. ``resume=True`` continues from the run's last saved
-state. ``algorithm.imitate`` (jax_ppo) first fits the agent to a teacher law
-(:mod:`experiments.trainers.imitation`).
+tracking budget, with its ``eval.json``; ``DIR/progress.json``, the iterations and steps done
+and the wall time [s] so far (compile, warm start and evaluations included; jax_ppo).
+``resume=True`` continues from the run's last saved state. ``algorithm.imitate`` (jax_ppo)
+first fits the agent to a teacher law (:mod:`experiments.trainers.imitation`).
 """
 
 from __future__ import annotations
@@ -183,10 +184,15 @@ def _library_versions() -> dict[str, str]:
     return found
 
 
+def resolved_text(config: TrainConfig) -> str:
+    """``config.resolved.yaml``: every field of the config, defaults included, keys sorted."""
+    return yaml.safe_dump(config.model_dump(mode="json"), sort_keys=True)
+
+
 def prepare(config: TrainConfig, out_dir: str) -> str:
     """Write ``config.resolved.yaml`` and ``manifest.json``; return the config's SHA-256."""
     os.makedirs(out_dir, exist_ok=True)
-    text = yaml.safe_dump(config.model_dump(mode="json"), sort_keys=True)
+    text = resolved_text(config)
     with open(os.path.join(out_dir, "config.resolved.yaml"), "w") as fh:
         fh.write(text)
     sha = hashlib.sha256(text.encode()).hexdigest()
@@ -285,6 +291,7 @@ def _jax_ppo_seeds(
 ) -> list[dict[str, Any]]:  # fmt: skip
     from experiments.trainers.jax_ppo import PPOSettings, make_trainer, policy_params
 
+    started = time.perf_counter()
     config, n_seeds = configs[0], len(configs)
     core, training, evaluation = env_and_params(config)
     hp = config.algorithm.model_dump(exclude={"name", "imitate"})
@@ -298,11 +305,13 @@ def _jax_ppo_seeds(
                                axes, batched, is_leaf=lambda ax: ax is None)  # fmt: skip
     trainer = make_trainer(core, batched, settings, n_seeds, iterations, axes)
     state = trainer.init(jnp.asarray([c.train.seed for c in configs], jnp.uint32))
-    done = 0  # iterations
+    done, earlier_wall = 0, 0.0  # iterations; [s] of the runs this one resumes
     if resume:  # a single run (train --resume)
         state = eqx.tree_deserialise_leaves(os.path.join(out_dirs[0], TRAIN_STATE), state)
         with open(os.path.join(out_dirs[0], PROGRESS)) as fh:
-            done = json.load(fh)["iterations"]
+            progress = json.load(fh)
+        # None: resumed from a run that predates wall-time recording, whose time is unknown
+        done, earlier_wall = progress["iterations"], progress.get("wall_s")
     boards = [TensorBoard(os.path.join(out_dir, "tb")) for out_dir in out_dirs]
     imitate = config.algorithm.imitate
     if imitate is not None and not resume:
@@ -348,8 +357,9 @@ def _jax_ppo_seeds(
             record = save_and_evaluate(cfg, out_dir, (core, evaluation), shas[seed],
                                        policy_params(settings, agent, stats), steps)  # fmt: skip
             eqx.tree_serialise_leaves(os.path.join(out_dir, TRAIN_STATE), alone)
+            wall = None if earlier_wall is None else earlier_wall + time.perf_counter() - started
             with open(os.path.join(out_dir, PROGRESS), "w") as fh:
-                json.dump({"iterations": done, "steps": steps}, fh)
+                json.dump({"iterations": done, "steps": steps, "wall_s": wall}, fh)
             kept = keep_if_best(out_dir, record)
             board.scalars({**evaluation_scalars(record), "eval/kept_as_best": float(kept)}, steps)
             if callbacks[seed] is not None:

@@ -123,6 +123,7 @@ def test_resume_continues_from_the_last_checkpoint(jax_runs, tmp_path):
     assert main(["train", "--resume", str(run), "--set", "train.total_steps=60000"]) == 0
     after = json.loads((run / "progress.json").read_text())
     assert after["steps"] > progress["steps"] >= SMOKE_STEPS
+    assert after["wall_s"] > progress["wall_s"] > 0.0  # the resumed run's time adds to the first's
     meta = json.loads((run / "checkpoint/policy.json").read_text())
     assert meta["trained_steps"] == after["steps"]
 
