@@ -103,7 +103,7 @@ def feasible(score: dict[str, np.ndarray]) -> np.ndarray:
             & (score["max"] <= inside * TRACKING_BUDGET.max_share_of_stroke))  # fmt: skip
 
 
-def _law_knots(strategy: str, machine: str, cycle: str, mode: str) -> tuple[np.ndarray, float]:
+def law_knots(strategy: str, machine: str, cycle: str, mode: str) -> tuple[np.ndarray, float]:
     """A law's commands as a start: its displacement trace (or constant drive speed's
     fraction) sampled at the knots, the spools the operator's; and its input energy [J]."""
     config = RunConfig(machine={"name": machine}, strategy=strategy, cycle=cycle)
@@ -140,8 +140,8 @@ def search(oracle: str, machine: str, cycle: str, generations: int, popsize: int
     baseline = STRATEGIES[s.against[0]].tunes
     core = Excavator.make(machine, s.circuit, cycle, s.action_mode, CONTROL_DT, SIM_DT)
     params = core.default_params
-    x_base, reference_J = _law_knots(baseline, machine, cycle, s.action_mode)
-    x_tuned, _ = _law_knots(s.against[0], machine, cycle, s.action_mode)
+    x_base, reference_J = law_knots(baseline, machine, cycle, s.action_mode)
+    x_tuned, _ = law_knots(s.against[0], machine, cycle, s.action_mode)
     rng = np.random.default_rng(seed)
     every = np.ones(x_base.size)
     starts = {"baseline": (x_base, SIGMA_FROM_LAW, every),
