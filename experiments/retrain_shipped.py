@@ -84,6 +84,8 @@ def ship(strategy: str, machine: str, run: Path, target: Path | None = None) -> 
         raise ValueError(
             f"{run}: code_fingerprint: made on plant code {made!r}, the plant is {now!r}"
         )
+    if not (run / PROGRESS).is_file():
+        raise ValueError(f"{run}: no {PROGRESS}; not a jax_ppo training run")
     progress = json.loads((run / PROGRESS).read_text())
     if progress["steps"] < config.train.total_steps:
         raise ValueError(f"{run}: stopped at {progress['steps']} steps of total_steps "

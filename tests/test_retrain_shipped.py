@@ -57,6 +57,7 @@ def _other_tracking(run):
          "code_fingerprint: made on plant code '0000"),
         (lambda run: _edit_json(run / PROGRESS, steps=1), "stopped at 1 steps of total_steps"),
         (lambda run: _edit_json(run / PROGRESS, wall_s=None), "no wall_s"),
+        (lambda run: (run / PROGRESS).unlink(), "no progress.json"),
         (lambda run: shutil.rmtree(run / BEST_DIR), "nothing to ship"),
     ],
 )  # fmt: skip
