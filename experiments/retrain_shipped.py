@@ -39,6 +39,7 @@ from baselines.tuned import TUNED_FILE
 from controllers.policy import METADATA_FILE, WEIGHTS_FILE
 from excavator_env.fingerprint import code_fingerprint
 from excavator_env.params import MACHINES
+from experiments.config import load_config
 from experiments.train import BEST_DIR, PROGRESS, resolved_text, train
 from experiments.train_config import TrainConfig
 
@@ -56,9 +57,8 @@ def train_policy(strategy: str, machine: str, work_dir: Path) -> Path:
 
 
 def shipped_config(strategy: str, machine: str) -> TrainConfig:
-    """The training config a shipped policy is made from."""
-    with open(train_config_path(strategy, machine)) as fh:
-        return TrainConfig.model_validate(yaml.safe_load(fh))
+    """The training config a shipped policy is made from, as ``train --config`` reads it."""
+    return load_config(str(train_config_path(strategy, machine)), [], TrainConfig)
 
 
 def ship(strategy: str, machine: str, run: Path, target: Path | None = None) -> dict:
@@ -79,8 +79,8 @@ def ship(strategy: str, machine: str, run: Path, target: Path | None = None) -> 
         raise RuntimeError(f"{strategy}/{machine}: no evaluation completed the cycle within the "
                            f"tracking budget; nothing to ship (see {run}/tb)")  # fmt: skip
     meta = json.loads((best / METADATA_FILE).read_text())
-    if meta["code_fingerprint"] != code_fingerprint():
-        made, now = meta["code_fingerprint"], code_fingerprint()
+    made, now = meta["code_fingerprint"], code_fingerprint()
+    if made != now:
         raise ValueError(
             f"{run}: code_fingerprint: made on plant code {made!r}, the plant is {now!r}"
         )
