@@ -41,7 +41,8 @@ N_ENVS = 4
 # returns from the circuit, and a machine enters only as params data. So they run the default
 # env, then every other circuit's modes, the machines in turn: every circuit and every mode
 # once. The open centre's pump modes (the pump entry commanding the drive speed) run their
-# episodes in tests/envs/test_reward.py, as every circuit and mode does.
+# episodes in tests/envs/test_reward.py, in pump_valves, whose actions hold every narrower mode's
+# (the command test there).
 _OTHER_CIRCUITS = [
     (c, m) for c, modes in CIRCUIT_MODES.items() if c != "open_centre" for m in modes
 ]  # fmt: skip

@@ -2,9 +2,12 @@
 penalty holds, the default energy part is the input, and the weights' rules hold.
 
 Each configuration runs its episodes in one compiled, vmapped program (tracking weights x
-policies, or both machines' random episodes).
+policies, or both machines' random episodes). A circuit's degenerate strategies run in its widest
+action mode: a narrower mode's action is one of the widest mode's (the command test below), so
+its strategies are among them.
 """
 
+import equinox as eqx
 import jax
 import numpy as np
 import pytest
@@ -15,6 +18,7 @@ from excavator_env.envs.core import (
     ENERGY_KEYS,
     STEP_ENERGY_BOUND,
     Excavator,
+    command,
     default_params,
     reward_weights,
     with_references,
@@ -25,21 +29,31 @@ from experiments.batch import stack
 
 TRACKING_WEIGHTS = (0.0, 0.1, 1.0, 10.0)
 OPERATOR = slice(28, 31)  # the operator's spool commands in the observation
-CASES = [(c, m) for c, modes in CIRCUIT_MODES.items() for m in modes]
+WIDEST_MODES = {c: modes[-1] for c, modes in CIRCUIT_MODES.items()}  # every other mode within it
 N_RANDOM = 32  # random episodes per machine and circuit for the bound
 RANDOM_STEPS = 300  # [control steps] of each (6 s)
 HOLD = 10  # control steps a random action is held
+# [-] open centre's valves mode drives at the nominal speed; the widest mode's entry for it maps
+# back through float32 (entry -> fraction -> speed), about an ulp off
+NOMINAL_SPEED_RTOL = 1e-6
 REWARD_SUM_RTOL = 1e-5  # float32 sum of ~12 terms against the reward
 REWARD_SUM_ATOL = 1e-6  # [-] near-zero rewards: float32 rounding of terms of O(1)
 INPUT_SPLIT_ATOL = 1e-3  # [J] float32 rounding of a step's ~40 J split into ten categories
 
 
+def _following_pump_entry(env: Excavator, params) -> float:
+    """The pump entry of following the cycle: full displacement (EH), the nominal drive speed
+    (open centre), which is what open centre's ``valves`` mode drives at."""
+    if env.circuit_name == "electro_hydraulic":
+        return 1.0
+    drive = params.machine.drive
+    return 2.0 * (drive.speed_nominal - drive.speed_min) / (drive.speed_max - drive.speed_min) - 1
+
+
 def _policies(env: Excavator, params) -> dict[str, tuple[float, float]]:
     """Named constant strategies ``(pump entry, spool gain on the operator's command)``; the
     pump entry is ignored in ``valves`` mode, the gain in ``pump`` mode."""
-    drive = params.machine.drive
-    nominal = 2.0 * (drive.speed_nominal - drive.speed_min) / (drive.speed_max - drive.speed_min)
-    follow_pump = 1.0 if env.circuit_name == "electro_hydraulic" else nominal - 1.0
+    follow_pump = _following_pump_entry(env, params)
     policies = {"follow": (follow_pump, 1.0)}
     if env.action_mode != "pump":
         policies |= {"neutral spools": (follow_pump, 0.0), "reversed spools": (follow_pump, -1.0)}
@@ -59,10 +73,12 @@ def _action(env: Excavator, pump: jax.Array, gain: jax.Array, obs: jax.Array) ->
     return jnp.concatenate([jnp.reshape(pump, (1,)), spools])
 
 
-@pytest.fixture(scope="module", params=CASES, ids=[f"{c}-{m}" for c, m in CASES])
+@pytest.fixture(scope="module", params=sorted(WIDEST_MODES))
 def returns(request):
-    """(policy, tracking weight) -> (return, terminated) on jcb_micro / jcmas_digging."""
-    circuit, mode = request.param
+    """(policy, tracking weight) -> (return, terminated) on jcb_micro / jcmas_digging, in the
+    circuit's widest action mode."""
+    circuit = request.param
+    mode = WIDEST_MODES[circuit]
     env = Excavator.make("jcb_micro", circuit, "jcmas_digging", mode)
     per_weight = [default_params(env, {"tracking": w}) for w in TRACKING_WEIGHTS]
     policies = _policies(env, per_weight[0])
@@ -96,8 +112,9 @@ def returns(request):
 
 def test_no_degenerate_strategy_beats_following_the_cycle(returns):
     """Neutral and reversed spools and zero displacement score below following the operator
-    (valves modes) and below full displacement (EH pump modes), for every tracking weight;
-    constant minimum and maximum drive speeds are printed, not asserted."""
+    at full displacement (EH) or the nominal drive speed (open centre), for every tracking
+    weight; constant minimum and maximum drive speeds are printed, not asserted. These are the
+    strategies of every action mode (a mode's action is one of the widest mode's: below)."""
     env, table = returns
     losers = [p for p in ("neutral spools", "reversed spools", "zero displacement")
               if (p, 0.0) in table]  # fmt: skip
@@ -106,9 +123,44 @@ def test_no_degenerate_strategy_beats_following_the_cycle(returns):
         assert not follow_terminated, w
         for p in losers:
             assert table[p, w][0] < follow, (p, w, table[p, w][0], follow)
-    if env.action_mode == "pump" and env.circuit_name == "open_centre":
-        assert set(table) == {(p, w) for p in ("follow", "minimum speed", "maximum speed")
-                              for w in TRACKING_WEIGHTS}  # fmt: skip
+    expected = {"follow", "neutral spools", "reversed spools"} - (
+        set() if env.action_mode != "pump" else {"neutral spools", "reversed spools"}
+    )
+    expected |= {
+        "open_centre": {"minimum speed", "maximum speed"},
+        "electro_hydraulic": {"zero displacement"},
+        "load_sensing": set(),
+    }[env.circuit_name]
+    assert set(table) == {(p, w) for p in expected for w in TRACKING_WEIGHTS}
+
+
+@pytest.mark.parametrize(
+    ("circuit", "mode"),
+    [(c, m) for c, modes in CIRCUIT_MODES.items() for m in modes if m != WIDEST_MODES[c]],
+)
+def test_a_narrower_modes_action_commands_what_the_widest_modes_would(circuit, mode):
+    """A ``pump`` action is the widest mode's with the operator's spools, a ``valves`` action
+    (open centre) the widest mode's with the following pump entry: the plant gets the same
+    command, so the degenerate strategies run in the widest mode cover every mode's."""
+    narrow = Excavator.make("jcb_micro", circuit, "jcmas_digging", mode)
+    widest = Excavator.make("jcb_micro", circuit, "jcmas_digging", WIDEST_MODES[circuit])
+    params = narrow.default_params
+    _, state = jax.jit(narrow.reset)(jax.random.PRNGKey(0), params)
+    state = eqx.tree_at(lambda s: s.operator_spool, state, jnp.asarray([0.3, -0.7, 0.9]))
+    actions = jax.random.uniform(jax.random.PRNGKey(2), (16, narrow.action_size), minval=-1.0)
+    for action in actions:
+        if mode == "pump":
+            embedded = jnp.concatenate([action, state.operator_spool])
+        else:
+            entry = _following_pump_entry(narrow, params)
+            embedded = jnp.concatenate([jnp.asarray([entry]), action])
+        got, want = command(narrow, params, state, action), command(widest, params, state, embedded)
+        assert got._fields == want._fields
+        for field, a, b in zip(got._fields, got, want, strict=True):
+            if field == "speed":
+                np.testing.assert_allclose(a, b, rtol=NOMINAL_SPEED_RTOL, err_msg=field)
+            else:
+                np.testing.assert_array_equal(a, b, err_msg=field)
 
 
 @pytest.mark.parametrize("circuit", sorted(CIRCUIT_MODES))
