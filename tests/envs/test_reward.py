@@ -169,7 +169,8 @@ def test_step_cost_stays_below_the_bound_under_random_actions(circuit):
     STEP_ENERGY_BOUND energy scales, and the cost of every step that does not terminate below
     ``step_cost_bound``, under random actions held 0.2 s with the pump entry at its top half of
     the time (the highest drive speed on open centre). Both machines in one program: a machine
-    enters the env only as params data (experiments.batch.stack)."""
+    enters the env only as params data (experiments.batch.stack), one lane per machine and key
+    (one vmap: nested over machines and keys, it traced and compiled 1.6 x longer)."""
     mode = CIRCUIT_MODES[circuit][-1]
     machines = sorted(MACHINES)
     env, *_ = envs = [Excavator.make(m, circuit, "jcmas_digging", mode) for m in machines]
@@ -195,8 +196,11 @@ def test_step_cost_stays_below_the_bound_under_random_actions(circuit):
         )
 
     keys = jax.random.split(jax.random.PRNGKey(1), N_RANDOM)
-    batched = jax.jit(jax.vmap(jax.vmap(episode, in_axes=(None, 0)), in_axes=(0, None)))
-    energy, cost = jax.device_get(batched(stack(per_machine), keys))
+    lanes = stack([params for params in per_machine for _ in keys])
+    energy, cost = jax.device_get(
+        jax.jit(jax.vmap(episode))(lanes, jnp.tile(keys, (len(machines), 1)))
+    )
+    energy, cost = (x.reshape(len(machines), N_RANDOM) for x in (energy, cost))
     for k, (machine, params) in enumerate(zip(machines, per_machine, strict=True)):
         bound = float(params.reward.step_cost_bound)
         print(f"\n{machine} {circuit}: max sum|E_k| {energy[k].max():.2f} scales, "
