@@ -81,10 +81,10 @@ def _optimisation_level(request):
 # fifth between runs; the order, not the figures, matters).
 _LONGEST_FIRST = (
     "tests/test_benchmark.py",  # 370, optimised
-    "tests/envs/test_reward.py",  # 320
     "tests/envs/test_envs.py",  # 312
     "tests/test_training.py",  # 295
     "tests/test_reference_solve.py",  # 260, optimised
+    "tests/envs/test_reward.py",  # 320 then; about 0.7 x that since session 35's two cuts
     "tests/test_excavator_circuits.py",  # 230
     "tests/test_sweeps.py",  # 165
     "tests/test_robustness.py",  # 123, optimised
