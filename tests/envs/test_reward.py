@@ -123,10 +123,7 @@ def test_no_degenerate_strategy_beats_following_the_cycle(returns):
         assert not follow_terminated, w
         for p in losers:
             assert table[p, w][0] < follow, (p, w, table[p, w][0], follow)
-    expected = {"follow", "neutral spools", "reversed spools"} - (
-        set() if env.action_mode != "pump" else {"neutral spools", "reversed spools"}
-    )
-    expected |= {
+    expected = {"follow", "neutral spools", "reversed spools"} | {
         "open_centre": {"minimum speed", "maximum speed"},
         "electro_hydraulic": {"zero displacement"},
         "load_sensing": set(),
@@ -170,7 +167,8 @@ def test_step_cost_stays_below_the_bound_under_random_actions(circuit):
     ``step_cost_bound``, under random actions held 0.2 s with the pump entry at its top half of
     the time (the highest drive speed on open centre). Both machines in one program: a machine
     enters the env only as params data (experiments.batch.stack), one lane per machine and key
-    (one vmap: nested over machines and keys, it traced and compiled 1.6 x longer)."""
+    (one vmap: nested over machines and keys, load sensing's program traced, lowered and
+    compiled in 33 s instead of 20 s)."""
     mode = CIRCUIT_MODES[circuit][-1]
     machines = sorted(MACHINES)
     env, *_ = envs = [Excavator.make(m, circuit, "jcmas_digging", mode) for m in machines]
