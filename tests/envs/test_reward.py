@@ -21,6 +21,7 @@ from excavator_env.envs.core import (
     command,
     default_params,
     reward_weights,
+    speed_fraction,
     with_references,
 )
 from excavator_env.envs.episode import run_episode
@@ -47,16 +48,18 @@ def _following_pump_entry(env: Excavator, params) -> float:
     if env.circuit_name == "electro_hydraulic":
         return 1.0
     drive = params.machine.drive
-    return 2.0 * (drive.speed_nominal - drive.speed_min) / (drive.speed_max - drive.speed_min) - 1
+    return float(2.0 * speed_fraction(drive, drive.speed_nominal) - 1.0)
 
 
 def _policies(env: Excavator, params) -> dict[str, tuple[float, float]]:
-    """Named constant strategies ``(pump entry, spool gain on the operator's command)``; the
-    pump entry is ignored in ``valves`` mode, the gain in ``pump`` mode."""
+    """Named constant strategies ``(pump entry, spool gain on the operator's command)`` in the
+    circuit's widest mode; the pump entry is ignored in ``valves`` mode (load sensing)."""
     follow_pump = _following_pump_entry(env, params)
-    policies = {"follow": (follow_pump, 1.0)}
-    if env.action_mode != "pump":
-        policies |= {"neutral spools": (follow_pump, 0.0), "reversed spools": (follow_pump, -1.0)}
+    policies = {
+        "follow": (follow_pump, 1.0),
+        "neutral spools": (follow_pump, 0.0),
+        "reversed spools": (follow_pump, -1.0),
+    }
     if env.circuit_name == "electro_hydraulic":
         policies["zero displacement"] = (-1.0, 1.0)
     elif env.action_mode != "valves":
@@ -68,8 +71,6 @@ def _action(env: Excavator, pump: jax.Array, gain: jax.Array, obs: jax.Array) ->
     spools = gain * obs[OPERATOR]
     if env.action_mode == "valves":
         return spools
-    if env.action_mode == "pump":
-        return jnp.reshape(pump, (1,))
     return jnp.concatenate([jnp.reshape(pump, (1,)), spools])
 
 
@@ -145,12 +146,12 @@ def test_a_narrower_modes_action_commands_what_the_widest_modes_would(circuit, m
     _, state = jax.jit(narrow.reset)(jax.random.PRNGKey(0), params)
     state = eqx.tree_at(lambda s: s.operator_spool, state, jnp.asarray([0.3, -0.7, 0.9]))
     actions = jax.random.uniform(jax.random.PRNGKey(2), (16, narrow.action_size), minval=-1.0)
+    entry = jnp.asarray([_following_pump_entry(narrow, params)])
     for action in actions:
         if mode == "pump":
             embedded = jnp.concatenate([action, state.operator_spool])
         else:
-            entry = _following_pump_entry(narrow, params)
-            embedded = jnp.concatenate([jnp.asarray([entry]), action])
+            embedded = jnp.concatenate([entry, action])
         got, want = command(narrow, params, state, action), command(widest, params, state, embedded)
         assert got._fields == want._fields
         for field, a, b in zip(got._fields, got, want, strict=True):
@@ -169,7 +170,7 @@ def test_step_cost_stays_below_the_bound_under_random_actions(circuit):
     enters the env only as params data (experiments.batch.stack), one lane per machine and key
     (one vmap: nested over machines and keys, load sensing's program traced, lowered and
     compiled in 33 s instead of 20 s)."""
-    mode = CIRCUIT_MODES[circuit][-1]
+    mode = WIDEST_MODES[circuit]
     machines = sorted(MACHINES)
     env, *_ = envs = [Excavator.make(m, circuit, "jcmas_digging", mode) for m in machines]
 
