@@ -59,9 +59,13 @@ STARTS = ("baseline", "tuned", "random")
 POPSIZE = 64  # [-] per start: a batch of 192-256 episodes, where this CPU's throughput levels off
 # [-] at most: at 30, `oracle_pump` on jcb_micro digging (13.96 kJ) was above a learned policy
 # (13.93 kJ, session 27); at 60 it found 13.34 kJ, still improving; at 60 `oracle_pump_valves`
-# on casoli_9t digging found 82.35 kJ, at 120 79.64 kJ, still improving (session 29)
-GENERATIONS = 120
-PATIENCE = 8  # [-] generations without PROGRESS end a search
+# on casoli_9t digging found 82.35 kJ, at 120 79.64 kJ, still improving (session 29); four rows
+# sat at 120 still improving (session 31), hence 200
+GENERATIONS = 200
+# [-] generations without PROGRESS, on every start, end a search: at 8 a search stops on a
+# plateau it would leave (session 34: `oracle_pump` on jcb_micro levelling stopped at 17.12 kJ
+# at generation 18 where a longer one went on to 14.77 kJ on a trial plant)
+PATIENCE = 24
 PROGRESS = 2e-3  # [-] relative fall of the best input that counts as progress
 
 
@@ -192,9 +196,10 @@ def search(oracle: str, machine: str, cycle: str, generations: int, popsize: int
                 f"{n} {'-' if best[n] is None else round(best[n]['input_J'])} J" for n in names
             )
         )
-        if generation >= patience and not any(
+        stalled = generation >= patience and not any(
             h[-1] < (1.0 - PROGRESS) * h[-1 - patience] for h in history.values()
-        ):  # every start has stalled
+        )  # every start
+        if stalled:
             break
     found = [b for b in best.values() if b is not None]
     if not found:
@@ -208,8 +213,9 @@ def search(oracle: str, machine: str, cycle: str, generations: int, popsize: int
         "starts": {name: (None if b is None else {k: v for k, v in b.items() if k != "knots"})
                    for name, b in best.items()},
         "spread_J": max(inputs) - min(inputs), "baseline": baseline, "baseline_input_J":
-        reference_J, "generations": generation, "evaluations": evaluations, "popsize": popsize,
-        "seed": seed, "wall_s": round(time.perf_counter() - start_time, 1),
+        reference_J, "generations": generation, "stopped_on": "patience" if stalled else "cap",
+        "patience": patience, "evaluations": evaluations, "popsize": popsize, "seed": seed,
+        "wall_s": round(time.perf_counter() - start_time, 1),
     }  # fmt: skip
 
 
