@@ -23,8 +23,8 @@ LEDGER_CLOSURE = 0.005  # |residual| / input, as on the cycles (DESIGN.md sectio
 # jcb_micro's EH episode 149 misses it on some CPUs and not on others (the batched program's
 # float32 rounding differs by host, and the episode's path with it): where it misses, it has
 # passed through the compensator turnover below, a known defect whose fix changes the plant and
-# waits for the shipped artefacts' regeneration. Until then this one case may fail; the strict
-# turnover test holds the defect itself, on every host.
+# lands with the shipped artefacts' regeneration (staging/passive-slopes/). Until then this one
+# case may fail; the strict turnover test holds the defect itself, on every host.
 TURNOVER_CASE = ("electro_hydraulic", "jcb_micro")
 TURNOVER_REASON = (
     "random episode 149 reaches the compensator turnover on some hosts "
