@@ -8,7 +8,7 @@ from jax import numpy as jnp
 from excavator_env.circuits import CIRCUITS, electro_hydraulic
 from excavator_env.circuits.load_sensing import ExcavatorState
 from excavator_env.energy import LOSS_KEYS
-from excavator_env.integrate import hold_substeps
+from excavator_env.integrate import hold_substeps, n_substeps
 from excavator_env.params import MACHINES, get_machine
 from experiments.random_episodes import CONTROL_DT, SIM_DT
 from experiments.random_episodes import random_episodes as run_random_episodes
@@ -100,7 +100,7 @@ def test_a_step_through_a_compensator_turnover_stays_physical():
         speed=machine.drive.speed_nominal,
         displacement=jnp.asarray(TURNOVER_COMMAND["displacement"]),
     )
-    n_sub = round(CONTROL_DT / SIM_DT)
+    n_sub = n_substeps(CONTROL_DT, SIM_DT)
     end, energies = hold_substeps(electro_hydraulic, machine, state, command, SIM_DT, n_sub)
     assert float(end.p_sys) >= machine.fluid.p_vapour
     assert min(float(energies[key]) for key in LOSS_KEYS) >= 0.0
