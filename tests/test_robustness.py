@@ -20,16 +20,6 @@ pytestmark = pytest.mark.xla_optimised
 # faster than the rate-limited PAV can open adds a transient above that.
 RELIEF_TOLERANCE = 1.0e6  # [Pa]
 LEDGER_CLOSURE = 0.005  # |residual| / input, as on the cycles (DESIGN.md section 4)
-# jcb_micro's EH episode 149 misses it on some CPUs and not on others (the batched program's
-# float32 rounding differs by host, and the episode's path with it): where it misses, it has
-# passed through the compensator turnover below, a known defect whose fix changes the plant and
-# lands with the shipped artefacts' regeneration (staging/passive-slopes/). Until then this one
-# case may fail; the strict turnover test holds the defect itself, on every host.
-TURNOVER_CASE = ("electro_hydraulic", "jcb_micro")
-TURNOVER_REASON = (
-    "random episode 149 reaches the compensator turnover on some hosts "
-    "(test_a_step_through_a_compensator_turnover_stays_physical)"
-)
 
 
 @pytest.fixture(scope="module", params=sorted(CIRCUITS))
@@ -54,18 +44,18 @@ def test_gallery_stays_under_relief_setting(runs, machine):
 
 
 @pytest.mark.parametrize("machine", MACHINES)
-def test_ledger_closes_under_random_inputs(request, runs, machine):
-    if (request.node.callspec.params["runs"], machine) == TURNOVER_CASE:
-        request.applymarker(pytest.mark.xfail(strict=False, reason=TURNOVER_REASON))
+def test_ledger_closes_under_random_inputs(runs, machine):
     ep = runs[machine]
     assert np.max(np.abs(ep["residual"]) / ep["energy_in"]) < LEDGER_CLOSURE
 
 
-# The state jcb_micro's EH random episode 149 reaches on this session's CPU (interval 36, after
-# its first substep; session 38): the arm's retract path meters into an intermediate chamber a
-# few kPa below the gallery with p_LS above the gallery. There the flow-sharing compensator's
-# short fixed point does not converge, and its flow differentiated through it rises with the
-# port pressure: the step's chamber row turns indefinite and the gallery falls 6.8 MPa in 2 ms.
+# The state jcb_micro's EH random episode 149 reaches on some CPUs (interval 36, after its first
+# substep; session 38): the arm's retract path meters into an intermediate chamber a few kPa
+# below the gallery with p_LS above the gallery. There the flow-sharing compensator's short fixed
+# point does not converge, and its flow differentiated through it rose with the port pressure:
+# without flow_sharing.passive_slopes the step's chamber row turned indefinite and the gallery
+# fell 6.8 MPa in 2 ms (to -5.0 MPa absolute, compensators -5.1 kJ), and the episode missed the
+# ledger bound by 0.76 % of input.
 TURNOVER_STATE = dict(
     theta=[0.34658730030059814, -1.6754802465438843, -0.015130961313843727],
     omega=[-0.3465902507305145, 0.019488124176859856, -0.0553269200026989],
@@ -87,9 +77,6 @@ TURNOVER_COMMAND = dict(
 )
 
 
-@pytest.mark.xfail(
-    strict=True, reason="the turnover's fix changes the plant: it lands with the regeneration"
-)
 def test_a_step_through_a_compensator_turnover_stays_physical():
     """One control interval from the turnover state: the gallery stays above vapour pressure
     and no loss category turns negative (a throttling edge cannot deliver energy)."""

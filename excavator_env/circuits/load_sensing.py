@@ -83,7 +83,7 @@ def _section_flows(params: BenchParams, opening: Array, p_sys: Array, p_ls: Arra
         flows, (p_sys, p_load), (jnp.ones_like(p_sys), jnp.zeros_like(p_load))
     )
     _, (q_dl, _) = jax.jvp(flows, (p_sys, p_load), (jnp.zeros_like(p_sys), jnp.ones_like(p_load)))
-    return q, q_ds, q_dl, sec
+    return q, *flow_sharing.passive_slopes(q_ds, q_dl), sec
 
 
 class Supply(NamedTuple):
@@ -389,7 +389,7 @@ def _excavator_side(
             lambda pp: meter_in(p_sys, pp), (port,), (jnp.ones_like(port),)
         )
         q_out, g_out = meter_out(port)
-        return q_in - q_out, q_in_port - g_out
+        return q_in - q_out, flow_sharing.passive_slopes(0.0, q_in_port)[1] - g_out
 
     port, r = hose_port_pressure(params.fluid, hose, p_ch, net_flow, guess)
     (q_in, p_c), (q_in_s, _) = jax.jvp(
@@ -398,6 +398,7 @@ def _excavator_side(
     _, (q_in_port, _) = jax.jvp(
         meter_in, (p_sys, port), (jnp.zeros_like(p_sys), jnp.ones_like(port))
     )
+    q_in_s, q_in_port = flow_sharing.passive_slopes(q_in_s, q_in_port)
     q_out, g_out = meter_out(port)
     # the port follows: d port = s (d p_ch + r q_in_s d p_sys)
     s = 1.0 / (1.0 + r * (g_out - q_in_port))

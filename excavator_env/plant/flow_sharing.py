@@ -77,6 +77,15 @@ def ls_signal(
     return jnp.max(p_tank + weight * (p_c - p_tank))
 
 
+def passive_slopes(d_supply: Array, d_port: Array) -> tuple[Array, Array]:
+    """A section's flow slopes [m^3/(s Pa)] with a passive path's signs: its flow cannot fall as
+    its supply rises, nor rise with its port. Near zero drops with ``p_LS`` above the supply, the
+    compensator's short fixed point does not converge and, differentiated through, can give
+    either slope the wrong sign; a linearly-implicit step fed that slope has an indefinite
+    chamber row (a random jcb_micro EH episode: the gallery fell 6.8 MPa in one 2 ms step)."""
+    return jnp.maximum(d_supply, 0.0), jnp.minimum(d_port, 0.0)
+
+
 def section_flow(
     block: FlowSharingParams,
     opening: Array,

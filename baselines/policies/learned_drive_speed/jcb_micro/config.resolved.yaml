@@ -9,6 +9,7 @@ algorithm:
   - 64
   - 64
   imitate:
+    dagger_rounds: 0
     epochs: 20
     n_steps: 600
     num_envs: 256
