@@ -43,10 +43,10 @@ env:
     start_offset: 700
     temperature_range: 10.0
   reward:
-    tracking: 1.5
+    tracking: 1.25
     weights: {}
 train:
-  eval_every: 524288
+  eval_every: 262144
   num_envs: 1024
   seed: 0
   total_steps: 12058624

@@ -9,10 +9,11 @@ env:
   cycle: jcmas_digging
   action_mode: pump_valves
   integrator: {control_dt: 0.02, sim_dt: 0.002}
-  # 1.5 x DESIGN.md's tracking term (session 30): at 1.0 the spools let the policy trade
+  # 1.25 x DESIGN.md's tracking term (session 40): at 1.0 the spools let the policy trade
   # tracking for input until it left the budget after 1.6 M steps (15.5 kJ at 2.01 % RMS); at 2
-  # its best within it was 13.48 kJ at 1.75 %, at 1.5 13.14 kJ at 1.76 % (11.0 M steps)
-  reward: {weights: {}, tracking: 1.5}
+  # its best within it was 13.48 kJ at 1.75 %, at 1.5 13.14 kJ at 1.76 % (11.0 M steps; 13.37 kJ
+  # at 1.58 % on the passive slopes), at 1.25 13.06 kJ at 1.57 % (9.7 M steps)
+  reward: {weights: {}, tracking: 1.25}
   randomisation:
     start_offset: 700       # [control steps] of the cycle's ~800: every batch sees every phase
     start_noise: 0.0
@@ -43,4 +44,7 @@ train:
   total_steps: 12058624
   seed: 0
   num_envs: 1024
-  eval_every: 524288   # [env steps] evaluation, TensorBoard and checkpoint cadence
+  # [env steps] evaluation, TensorBoard and checkpoint cadence: every 8 iterations, since the
+  # input falls fastest where the RMS nears the budget (session 40: 13.08 kJ at 1.86 % at 9.96 M
+  # steps, 12.80 kJ at 2.33 % at 10.49 M); evaluating does not change the training
+  eval_every: 262144
