@@ -1,10 +1,11 @@
 """Plant throughput: simulated seconds per wall second at batch 1 and 1,024, and compile time.
 
     python benchmarks/plant_speed.py --out benchmarks/plant_speed.json
+    python benchmarks/plant_speed.py --circuit electro_hydraulic --machine casoli_9t --out F
 
-Random spool commands held over each control interval (0.02 s) at the default sim_dt (2 ms);
-the whole rollout is one jitted ``lax.scan`` (vmapped for the batch). Medians of repeats after
-a warm-up call.
+Random spool commands (and, for the EH pump, random displacement set points) held over each
+control interval (0.02 s) at the default sim_dt (2 ms); the whole rollout is one jitted
+``lax.scan`` (vmapped for the batch). Medians of repeats after a warm-up call.
 """
 
 import argparse
@@ -16,7 +17,7 @@ import time
 import jax
 import jax.numpy as jnp
 
-from excavator_env.circuits import open_centre
+from excavator_env.circuits import electro_hydraulic, load_sensing, open_centre
 from excavator_env.cycles import get_cycle
 from excavator_env.cycles.jcmas import inverse_kinematics
 from excavator_env.integrate import hold_substeps
@@ -25,23 +26,35 @@ from excavator_env.params import get_machine
 CONTROL_DT, SIM_DT, N_SUB = 0.02, 0.002, 10
 N_INTERVALS = 250  # 5 s simulated per rollout
 REPEATS = 5
+CIRCUITS = {
+    "open_centre": open_centre,
+    "load_sensing": load_sensing,
+    "electro_hydraulic": electro_hydraulic,
+}
 
 
-def make_rollout(machine):
+def make_rollout(machine, circuit: str):
+    plant = CIRCUITS[circuit]
     cycle = get_cycle("jcmas_digging", machine, CONTROL_DT)
     theta0 = jnp.asarray(inverse_kinematics(machine.linkage, cycle.waypoints[0]))
-    state0 = open_centre.initial_state(machine, theta0)
+    state0 = plant.initial_state(machine, theta0)
     speed = jnp.asarray(machine.drive.speed_nominal)
 
     def rollout(key):
-        commands = jax.random.uniform(key, (N_INTERVALS, 3), minval=-1.0, maxval=1.0)
+        # columns: three spools in [-1, 1], then the EH displacement set point in [0, 1]
+        draws = jax.random.uniform(key, (N_INTERVALS, 4), minval=-1.0, maxval=1.0)
 
-        def interval(state, spool):
-            command = open_centre.Command(spool=spool, speed=speed)
-            state, energies = hold_substeps(open_centre, machine, state, command, SIM_DT, N_SUB)
+        def interval(state, draw):
+            if plant is open_centre:
+                command = open_centre.Command(spool=draw[:3], speed=speed)
+            else:
+                command = plant.Command(
+                    spool=draw[:3], speed=speed, displacement=0.5 * (draw[3] + 1.0)
+                )
+            state, energies = hold_substeps(plant, machine, state, command, SIM_DT, N_SUB)
             return state, energies["input"]
 
-        return jax.lax.scan(interval, state0, commands)[1].sum()
+        return jax.lax.scan(interval, state0, draws)[1].sum()
 
     return rollout
 
@@ -62,9 +75,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="benchmarks/plant_speed.json")
     parser.add_argument("--batch", type=int, default=1024)
+    parser.add_argument("--machine", default="jcb_micro", choices=("jcb_micro", "casoli_9t"))
+    parser.add_argument("--circuit", default="open_centre", choices=tuple(CIRCUITS))
     args = parser.parse_args()
-    machine = get_machine("jcb_micro")
-    rollout = make_rollout(machine)
+    machine = get_machine(args.machine)
+    rollout = make_rollout(machine, args.circuit)
     simulated = N_INTERVALS * CONTROL_DT
     results = []
     single = jax.jit(rollout)
@@ -83,8 +98,8 @@ def main() -> None:
     )
     report = {
         "schema": "excavator-gym/plant-speed/v1",
-        "machine": "jcb_micro",
-        "circuit": "open_centre",
+        "machine": args.machine,
+        "circuit": args.circuit,
         "control_dt": CONTROL_DT,
         "sim_dt": SIM_DT,
         "simulated_s_per_rollout": simulated,
