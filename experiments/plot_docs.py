@@ -1,7 +1,8 @@
 """Regenerate every figure in README.md and docs/ with the project's own commands, after a
 plant change.
 
-    python experiments/plot_docs.py --out docs/figures [--skip-training] [--benchmark-only]
+    python experiments/plot_docs.py --out docs/figures [--skip-training]
+        [--benchmark-only | --skip-benchmark]
 
 Each figure comes from the command its doc names:
 
@@ -27,6 +28,8 @@ Each figure comes from the command its doc names:
 
 ``--benchmark-only`` stops after the benchmark's figures and tables: what changes when only
 the strategies do (the plant's own figures stand while its code fingerprint does).
+``--skip-benchmark`` makes the rest, the plant's own figures and tables: what a staged plant
+change can make before its shipped artefacts are all collected (the benchmark replays them).
 
 Runs go to ``--runs`` (default ``runs/docs``, emptied first); only the figures are copied to
 ``--out``.
@@ -155,18 +158,21 @@ def main() -> None:
     parser.add_argument("--out", default="docs/figures")
     parser.add_argument("--runs", default="runs/docs")
     parser.add_argument("--skip-training", action="store_true")
-    parser.add_argument("--benchmark-only", action="store_true")
+    part = parser.add_mutually_exclusive_group()
+    part.add_argument("--benchmark-only", action="store_true")
+    part.add_argument("--skip-benchmark", action="store_true")
     args = parser.parse_args()
     os.makedirs(args.out, exist_ok=True)
     shutil.rmtree(args.runs, ignore_errors=True)  # every table from this code, none from a past run
 
-    bench_dir = os.path.join(args.runs, "benchmark")
-    _run(["benchmark", "--out", bench_dir])
-    shutil.copy(os.path.join(bench_dir, "loss_breakdown.png"),
-                os.path.join(args.out, "benchmark_loss_breakdown.png"))  # fmt: skip
-    for name in LEARNING_FIGURES:
-        shutil.copy(os.path.join(bench_dir, name), os.path.join(args.out, f"benchmark_{name}"))
-    _script("experiments/comparison.py", os.path.join(bench_dir, "results.json"))
+    if not args.skip_benchmark:
+        bench_dir = os.path.join(args.runs, "benchmark")
+        _run(["benchmark", "--out", bench_dir])
+        shutil.copy(os.path.join(bench_dir, "loss_breakdown.png"),
+                    os.path.join(args.out, "benchmark_loss_breakdown.png"))  # fmt: skip
+        for name in LEARNING_FIGURES:
+            shutil.copy(os.path.join(bench_dir, name), os.path.join(args.out, f"benchmark_{name}"))
+        _script("experiments/comparison.py", os.path.join(bench_dir, "results.json"))
     if args.benchmark_only:
         print(f"figures written to {args.out}; paste the benchmark's table above into README.md")
         return
@@ -196,7 +202,8 @@ def main() -> None:
         _run(["train", "--config", TRAIN_CONFIG, "--out", train_dir])
         _script("experiments/plot_training.py", train_dir, "--out",
                 os.path.join(args.out, "jax_ppo_learning_curve.png"))  # fmt: skip
-    print(f"figures written to {args.out}; paste the benchmark's table above into README.md")
+    tables = "" if args.skip_benchmark else "; paste the benchmark's table above into README.md"
+    print(f"figures written to {args.out}{tables}")
 
 
 if __name__ == "__main__":
