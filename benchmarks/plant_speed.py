@@ -17,20 +17,15 @@ import time
 import jax
 import jax.numpy as jnp
 
-from excavator_env.circuits import electro_hydraulic, load_sensing, open_centre
+from excavator_env.circuits import CIRCUITS, open_centre
 from excavator_env.cycles import get_cycle
 from excavator_env.cycles.jcmas import inverse_kinematics
 from excavator_env.integrate import hold_substeps
-from excavator_env.params import get_machine
+from excavator_env.params import MACHINES, get_machine
 
 CONTROL_DT, SIM_DT, N_SUB = 0.02, 0.002, 10
 N_INTERVALS = 250  # 5 s simulated per rollout
 REPEATS = 5
-CIRCUITS = {
-    "open_centre": open_centre,
-    "load_sensing": load_sensing,
-    "electro_hydraulic": electro_hydraulic,
-}
 
 
 def make_rollout(machine, circuit: str):
@@ -75,7 +70,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="benchmarks/plant_speed.json")
     parser.add_argument("--batch", type=int, default=1024)
-    parser.add_argument("--machine", default="jcb_micro", choices=("jcb_micro", "casoli_9t"))
+    parser.add_argument("--machine", default="jcb_micro", choices=tuple(MACHINES))
     parser.add_argument("--circuit", default="open_centre", choices=tuple(CIRCUITS))
     args = parser.parse_args()
     machine = get_machine(args.machine)
